@@ -1,0 +1,85 @@
+"""The ``pneumo-twin`` command.
+
+Subcommands are registered from the ``SUBCOMMANDS`` table. Adding one is one
+line there, pointing at the functions that implement it::
+
+    Subcommand("assess", "assess a plant configuration",
+               run="pneumo_twin.assess:run",
+               add_arguments="pneumo_twin.assess:add_arguments"),
+
+``add_arguments(parser)`` adds the subcommand's options to its argparse
+parser; ``run(args) -> int`` does the work and returns the exit code. Both may
+be callables or ``"module:function"`` strings; a string's module is imported
+only when that subcommand is used (``add_arguments`` is imported to build the
+parser, so keep heavy imports such as numba or rclpy inside ``run``).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from dataclasses import dataclass
+from typing import Callable, Sequence, Union
+
+from pneumo_twin import __version__
+
+Target = Union[str, Callable]
+
+
+@dataclass(frozen=True)
+class Subcommand:
+    name: str
+    help: str
+    run: Target
+    add_arguments: Target | None = None
+
+
+def _resolve(target: Target) -> Callable:
+    if callable(target):
+        return target
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def _version(args: argparse.Namespace) -> int:
+    print(f"pneumo-twin {__version__}")
+    return 0
+
+
+SUBCOMMANDS: list[Subcommand] = [
+    Subcommand("version", "print the version of pneumo-twin", run=_version),
+    Subcommand("check", "validate a plant configuration and summarise it",
+               run="pneumo_twin.commands.check:run",
+               add_arguments="pneumo_twin.commands.check:add_arguments"),
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pneumo-twin",
+        description="Digital twin of pneumatic actuators over ROS 2 Jazzy.",
+    )
+    parser.add_argument("--version", action="version", version=f"pneumo-twin {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for cmd in SUBCOMMANDS:
+        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+        if cmd.add_arguments is not None:
+            _resolve(cmd.add_arguments)(p)
+        p.set_defaults(_run=cmd.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(_resolve(args._run)(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of the ``pneumo-twin`` command line, one module each."""
