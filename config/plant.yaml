@@ -19,10 +19,13 @@ plant:
     inlet_pressure: 101325.0    # p_1 [Pa abs]
     inlet_temperature: 293.15   # T_1 [K]
     specific_power:
-      mode: constant
-      # P_spec = e_m rho_1 with e_m = 405.1 kJ/kg, the value behind the paper's tables,
-      # and rho_1 = p_1 / (R T_1) = 1.2041 kg/m^3.
-      specific_power: 4.878e+5  # [J/m^3] at inlet conditions
+      # ISO 1217 tailored to the operating point (paper Eq. 25-29) from a tank-filling record.
+      # The shipped record is SYNTHETIC (see its header): its compressor model gives
+      # e_m = 405.2 kJ/kg at p_d = 8 bar abs, the value behind the paper's tables (405.1).
+      mode: tank_filling
+      record: ../records/tank_filling_synthetic.csv   # relative to this file
+      tank_volume: 0.7          # [m^3]
+      window: 60.0              # [s] local-regression window of dp/dt
   operation:
     shift_hours: 8.0            # [h]
     hours_per_year: 4000.0      # [h]

@@ -36,6 +36,7 @@ setup(
         # config -> ../config: the embedded default plant, found by
         # pneumo_twin.config.default_config_path() in an install without the repo.
         (f"share/{PACKAGE}/config", sorted(str(p) for p in Path("config").glob("*.yaml"))),
+        (f"share/{PACKAGE}/records", sorted(str(p) for p in Path("records").glob("*.csv"))),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

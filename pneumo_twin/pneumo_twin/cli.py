@@ -51,6 +51,12 @@ SUBCOMMANDS: list[Subcommand] = [
     Subcommand("check", "validate a plant configuration and summarise it",
                run="pneumo_twin.commands.check:run",
                add_arguments="pneumo_twin.commands.check:add_arguments"),
+    Subcommand("pspec", "compressor specific power P_spec(p) from a tank-filling record",
+               run="pneumo_twin.commands.pspec:run",
+               add_arguments="pneumo_twin.commands.pspec:add_arguments"),
+    Subcommand("measure", "air mass and energy per cycle from a measured flow record",
+               run="pneumo_twin.commands.measure:run",
+               add_arguments="pneumo_twin.commands.measure:add_arguments"),
 ]
 
 

@@ -87,11 +87,15 @@ def load_plant(path):
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise ConfigError([f"{path}: cannot read: {error.strerror}"]) from None
-    return load_plant_text(text, str(path))
+    return load_plant_text(text, str(path), base_dir=path.resolve().parent)
 
 
-def load_plant_text(text, source="<string>"):
-    """Validate a plant given as YAML text; ``source`` names it in error messages."""
+def load_plant_text(text, source="<string>", base_dir=None):
+    """Validate a plant given as YAML text.
+
+    ``source`` names it in error messages; relative file paths in it (a tank-filling record)
+    are resolved against ``base_dir`` (default: the working directory) and must exist.
+    """
     try:
         document = yaml.safe_load(text)
     except yaml.YAMLError as error:
@@ -105,13 +109,13 @@ def load_plant_text(text, source="<string>"):
         found = sorted(document) if isinstance(document, dict) else type(document).__name__
         raise ConfigError([f"{source}: top level = {found}: must be a mapping with the single "
                            f"key 'plant'"])
-    return plant_from_mapping(document["plant"], source, "plant")
+    return plant_from_mapping(document["plant"], source, "plant", base_dir)
 
 
-def plant_from_mapping(mapping, source="<mapping>", prefix="plant"):
+def plant_from_mapping(mapping, source="<mapping>", prefix="plant", base_dir=None):
     """Build a :class:`Plant` from an already parsed mapping, validating every key."""
     problems = []
-    plant = _build(Plant, mapping, prefix, problems)
+    plant = _build(Plant, mapping, prefix, problems, Path(base_dir or "."))
     if problems:
         raise ConfigError([f"{source}: {key} = {_show(value)}: must be {constraint}"
                            for key, value, constraint in problems])
@@ -164,7 +168,7 @@ def _field_kind(annotation):
     return annotation, optional
 
 
-def _build(cls, mapping, path, problems):
+def _build(cls, mapping, path, problems, base_dir):
     """Construct ``cls`` from ``mapping``, appending ``(key, value, constraint)`` problems."""
     if not isinstance(mapping, dict):
         problems.append((path, mapping, f"a mapping of {cls.__name__} fields"))
@@ -186,7 +190,7 @@ def _build(cls, mapping, path, problems):
             if required:
                 problems.append((key, "<missing>", "given (required key)"))
             continue
-        value = _convert(hints[name], f, mapping[name], key, problems)
+        value = _convert(hints[name], f, mapping[name], key, problems, base_dir)
         if value is not None or mapping[name] is None:
             kwargs[name] = value
     if len(problems) > start:
@@ -198,20 +202,21 @@ def _build(cls, mapping, path, problems):
         return None
 
 
-def _convert(annotation, f, value, key, problems):
+def _convert(annotation, f, value, key, problems, base_dir):
     base, optional = _field_kind(annotation)
     if value is None:
         if not optional:
             problems.append((key, None, "given (null is not allowed here)"))
         return None
     if dataclasses.is_dataclass(base):
-        return _build(base, value, key, problems)
+        return _build(base, value, key, problems, base_dir)
     if typing.get_origin(base) is tuple:
         item_type = typing.get_args(base)[0]
         if not isinstance(value, list):
             problems.append((key, value, f"a list of {item_type.__name__}"))
             return None
-        items = [_build(item_type, item, f"{key}[{i}]", problems) for i, item in enumerate(value)]
+        items = [_build(item_type, item, f"{key}[{i}]", problems, base_dir)
+                 for i, item in enumerate(value)]
         return tuple(items) if all(item is not None for item in items) else None
     if base is float:
         number, reason = _parse_quantity(value, f.metadata.get("unit", "-"))
@@ -221,6 +226,15 @@ def _convert(annotation, f, value, key, problems):
             problems.append((key, value, reason))
             return None
         return number
+    if base is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            problems.append((key, value, "a whole number"))
+            return None
+        reason = value_problem(value, f.metadata)
+        if reason is not None:
+            problems.append((key, value, reason))
+            return None
+        return value
     if base is str:
         if not isinstance(value, str):
             problems.append((key, value, "a string"))
@@ -228,5 +242,11 @@ def _convert(annotation, f, value, key, problems):
         if "choices" in f.metadata and value not in f.metadata["choices"]:
             problems.append((key, value, "one of " + ", ".join(f.metadata["choices"])))
             return None
+        if f.metadata.get("path"):
+            resolved = (base_dir / value).resolve()
+            if not resolved.is_file():
+                problems.append((key, value, f"an existing file (not found: {resolved})"))
+                return None
+            return str(resolved)
         return value
     raise TypeError(f"unsupported field type {annotation!r} for {key}")

@@ -21,7 +21,10 @@ DEFAULT = REPO / "config" / "plant.yaml"
 @pytest.fixture(scope="module")
 def default_mapping():
     # A JSON round trip unshares the mappings that YAML merge keys (<<: *unit_a) share.
-    return json.loads(json.dumps(yaml.safe_load(DEFAULT.read_text())))
+    mapping = json.loads(json.dumps(yaml.safe_load(DEFAULT.read_text())))
+    source = mapping["plant"]["compressor"]["specific_power"]
+    source["record"] = str((DEFAULT.parent / source["record"]).resolve())
+    return mapping
 
 
 def test_default_plant_is_the_paper_rig():
@@ -106,6 +109,10 @@ BAD_CHANGES = [
     ("negative pressure", "plant.distribution_pressure", -3.0, "plant.distribution_pressure",
      "> 0 Pa"),
     ("list expected", "plant.machines", {"name": "m"}, "plant.machines", "a list of Machine"),
+    ("missing record file", "plant.compressor.specific_power.record", "nowhere.csv",
+     "plant.compressor.specific_power.record", "an existing file"),
+    ("fractional degree", "plant.compressor.specific_power.fit_degree", 2.5,
+     "plant.compressor.specific_power.fit_degree", "a whole number"),
 ]
 
 

@@ -358,19 +358,25 @@ class SpecificPowerSource(ParameterSet):
     mode: str = choice("constant", "tank_filling", default="constant")
     specific_power: float | None = quantity("J/m^3", gt=0, default=None,
                                             doc="P_spec at inlet conditions, constant mode")
-    record: str | None = field(default=None, metadata={"doc": "tank-filling CSV, relative to "
-                                                              "the config file"})
-    tank_volume: float | None = quantity("m^3", gt=0, default=None, doc="tank volume V")
+    record: str | None = field(default=None, metadata={
+        "path": True, "doc": "tank-filling CSV, relative to the config file"})
+    tank_volume: float | None = quantity("m^3", gt=0, default=None, doc="tank volume V; "
+                                         "default: the record's tank_volume_m3 comment")
+    tank_temperature: float | None = quantity("K", gt=0, default=None,
+                                              doc="tank air temperature T_a (Eq. 27); "
+                                                  "default: the inlet temperature")
+    window: float = quantity("s", gt=0, default=60.0,
+                             doc="local-regression window of the pressure derivative")
+    fit_degree: int = field(default=2, metadata={"bounds": {"gt": None, "ge": 1, "lt": None,
+                                                            "le": 4}, "unit": "-",
+                                                 "doc": "polynomial degree of the P_spec fit"})
 
     def cross_checks(self):
         if self.mode == "constant" and self.specific_power is None:
             return [("specific_power", None, "> 0 J/m^3 when mode is constant")]
         problems = []
-        if self.mode == "tank_filling":
-            if self.record is None:
-                problems.append(("record", None, "a CSV path when mode is tank_filling"))
-            if self.tank_volume is None:
-                problems.append(("tank_volume", None, "> 0 m^3 when mode is tank_filling"))
+        if self.mode == "tank_filling" and self.record is None:
+            problems.append(("record", None, "a CSV path when mode is tank_filling"))
         return problems
 
 
