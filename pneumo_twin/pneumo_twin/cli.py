@@ -57,6 +57,9 @@ SUBCOMMANDS: list[Subcommand] = [
     Subcommand("measure", "air mass and energy per cycle from a measured flow record",
                run="pneumo_twin.commands.measure:run",
                add_arguments="pneumo_twin.commands.measure:add_arguments"),
+    Subcommand("bench", "speed benchmarks (model, supply, ...)",
+               run="pneumo_twin.commands.bench:run",
+               add_arguments="pneumo_twin.commands.bench:add_arguments"),
 ]
 
 

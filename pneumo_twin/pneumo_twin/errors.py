@@ -3,10 +3,10 @@
 The physics core raises :class:`DomainError` (a ``ValueError``) for a parameter outside its
 physical range; commands and nodes catch it and report one line, never a traceback.
 
-Offers: DomainError, ConfigError.
+Offers: DomainError, ConfigError, SimulationError.
 """
 
-__all__ = ["DomainError", "ConfigError"]
+__all__ = ["DomainError", "ConfigError", "SimulationError"]
 
 
 class DomainError(ValueError):
@@ -39,3 +39,9 @@ class ConfigError(ValueError):
     def __init__(self, problems):
         self.problems = list(problems)
         super().__init__("\n".join(self.problems))
+
+
+class SimulationError(RuntimeError):
+    """A simulation that cannot go on or does not converge: integrator step-size underflow,
+    a piston that never reaches its end-stop, no periodic steady state within the cycle limit.
+    The message names the unit, the time and the reason."""

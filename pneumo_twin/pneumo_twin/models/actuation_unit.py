@@ -1,0 +1,792 @@
+"""The actuation-unit model: 5/2 valve, throttle valves, pipes, cylinder and load (Eq. 1-24).
+
+Offers:
+
+- ``ActuationUnitModel``: the assembled 10-state model of one actuation unit, with block
+  stepping (``advance``) for live and offline use alike.
+- ``BlockResult``: what happened in one block: sampled time history, events, air totals.
+- ``AirTotals``: cumulative air masses (supply port = section E, exhaust per side, throttles,
+  chamber outflows), heat and boundary work, and the stored masses, at one instant.
+- ``Event``: a valve switch, an end-stop contact or an end-stop release.
+- ``ValveController``: the protocol of a valve command that reacts to events (the work cycle).
+- ``SAMPLE_COLUMNS``, ``STATE_NAMES``: the layout of samples and of the state y.
+
+The model
+---------
+State y = [T_ca, p_ca, T_pa, p_pa, x, v, T_cb, p_cb, T_pb, p_pb] (Eq. 16): temperature and
+absolute pressure of chamber and pipe on side alpha, piston position and velocity, the same on
+side beta. Flows: Eq. 10-13 (ISO 6358 ways, throttle with check valve, 5/2 valve as two 3/2
+ways: alpha supplied when u > 0, beta when u <= 0). Chambers and pipes: Eq. 2-9. Heat
+exchange (Eq. 14-15): adiabatic, isothermal (temperature held exactly at the ambient one) or
+convective with a heat-transfer coefficient h over the wall areas. Piston: Eq. 1 with
+regularised Coulomb and viscous friction, gravity along the incline, force windows, and
+inelastic end-stops at x = 0 and x = s.
+
+Integration
+-----------
+``advance`` integrates a whole block inside compiled code (Rodas3, see
+:mod:`pneumo_twin.models.unit_kernel`); the per-volume state is carried as mass and internal
+energy, which conserves mass to round-off. Block boundaries do not cut the integrator's steps:
+the integrator may run up to one step ahead of the block end and the returned state is its
+dense output, so a run in blocks of 10 ms follows the same steps as a run in blocks of 1 s.
+When the inputs of a block differ from the previous ones the integrator is moved back to the
+block start and restarted. Valve switches requested by a ``ValveController`` are hit exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from pneumo_twin.errors import DomainError, SimulationError
+from pneumo_twin.models import unit_kernel as kernel
+from pneumo_twin.models.parameters import ActuationUnit, Ambient
+from pneumo_twin.physics import chamber as chamber_physics
+from pneumo_twin.physics.components import directional_valve_way_flow, throttle_valve_flow
+from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
+from pneumo_twin.physics.piston import (FORCE_WINDOW_RAMP, STICTION_VELOCITY,
+                                        force_window_weight, friction_force, gravity_force,
+                                        pneumatic_force)
+from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP, check_valve_way
+
+__all__ = ["ActuationUnitModel", "BlockResult", "AirTotals", "Event", "ValveController",
+           "SAMPLE_COLUMNS", "STATE_NAMES", "EVENT_KINDS"]
+
+STATE_NAMES = ("T_calpha", "p_calpha", "T_palpha", "p_palpha", "x", "v",
+               "T_cbeta", "p_cbeta", "T_pbeta", "p_pbeta")
+"""Names of the entries of the state y (Eq. 16), in order."""
+
+SAMPLE_COLUMNS = (
+    "time",
+    "chamber_temperature_alpha", "chamber_pressure_alpha", "pipe_temperature_alpha",
+    "pipe_pressure_alpha", "position", "velocity", "chamber_temperature_beta",
+    "chamber_pressure_beta", "pipe_temperature_beta", "pipe_pressure_beta",
+    "valve_flow_alpha", "throttle_flow_alpha", "valve_flow_beta", "throttle_flow_beta",
+    "valve_command",
+    "supply_mass_alpha", "supply_mass_beta", "exhausted_mass_alpha", "exhausted_mass_beta",
+    "throttle_mass_alpha", "throttle_mass_beta", "chamber_outflow_mass_alpha",
+    "chamber_outflow_mass_beta", "heat_alpha", "heat_beta", "work_alpha", "work_beta",
+)
+"""Columns of ``BlockResult.samples``: time [s]; y of Eq. 16 (K, Pa absolute, m, m/s); flows
+q_dv (into the pipe) and q_tv (into the chamber) [kg/s]; the valve command [-]; cumulative
+masses [kg], heat into the air [J] and boundary work p dV [J] since the last reset."""
+
+EVENT_KINDS = ("valve_switch", "front_contact", "rear_contact", "front_release", "rear_release")
+"""Kinds of ``Event``."""
+
+_STATUS_EVENT = {
+    kernel.STATUS_FRONT_CONTACT: "front_contact",
+    kernel.STATUS_REAR_CONTACT: "rear_contact",
+    kernel.STATUS_FRONT_RELEASE: "front_release",
+    kernel.STATUS_REAR_RELEASE: "rear_release",
+}
+_HEAT_MODES = {"adiabatic": kernel.HEAT_ADIABATIC, "isothermal": kernel.HEAT_ISOTHERMAL,
+               "convective": kernel.HEAT_CONVECTIVE}
+_WINDOW_PHASES = {"always": 0.0, "forward": 1.0, "backward": 2.0}
+
+
+@runtime_checkable
+class ValveController(Protocol):
+    """A valve command that changes at known times and reacts to the model's events.
+
+    ``command(t)`` is the command u valid from ``t`` on [-]; ``next_switch_time(t)``, asked
+    after ``command(t)``, the first time > t at which it changes, ``math.inf`` if none is
+    scheduled [s];
+    ``on_event(kind, t)`` is called at each end-stop contact or release (kinds in
+    ``EVENT_KINDS``) as soon as the integrator finds it, which can be up to one step before
+    the end of the block that contains it; ``rewind(t)`` must forget the events after ``t``
+    (called when new block inputs force the integrator back to the block start).
+    """
+
+    def command(self, time: float) -> float: ...
+
+    def next_switch_time(self, time: float) -> float: ...
+
+    def on_event(self, kind: str, time: float) -> None: ...
+
+    def rewind(self, time: float) -> None: ...
+
+
+@dataclass(frozen=True)
+class AirTotals:
+    """Cumulative air bookkeeping of one actuation unit since the model's last reset.
+
+    Masses [kg], heat and work [J]. ``supply_mass_*`` passed the supply port of the
+    directional valve (section E) towards side alpha or beta, net of any back-flow;
+    ``exhausted_mass_*`` left through the exhaust port of that side, net of suction;
+    ``throttle_mass_*`` is the net flow into the chamber; ``chamber_outflow_mass_*`` the
+    gross flow out of the chamber through the throttle orifice; ``heat_*`` the heat into the
+    air of chamber and pipe; ``work_*`` the boundary work p dV done by the chamber's air;
+    ``stored_mass_*`` the mass in each volume at that instant (m = p V / (R T)).
+    """
+
+    time: float
+    supply_mass_alpha: float
+    supply_mass_beta: float
+    exhausted_mass_alpha: float
+    exhausted_mass_beta: float
+    throttle_mass_alpha: float
+    throttle_mass_beta: float
+    chamber_outflow_mass_alpha: float
+    chamber_outflow_mass_beta: float
+    heat_alpha: float
+    heat_beta: float
+    work_alpha: float
+    work_beta: float
+    stored_mass_chamber_alpha: float
+    stored_mass_pipe_alpha: float
+    stored_mass_chamber_beta: float
+    stored_mass_pipe_beta: float
+
+    @classmethod
+    def from_state(cls, time, state):
+        """Totals from the 22-slot integrator state at ``time`` [s]."""
+        quadratures = [float(value) for value in state[kernel.N_CORE:kernel.N_STATE]]
+        return cls(float(time), *quadratures,
+                   float(state[kernel.S_MASS_CHAMBER_ALPHA]),
+                   float(state[kernel.S_MASS_PIPE_ALPHA]),
+                   float(state[kernel.S_MASS_CHAMBER_BETA]),
+                   float(state[kernel.S_MASS_PIPE_BETA]))
+
+    @property
+    def supply_mass(self):
+        """Mass drawn through the supply port, both sides [kg]."""
+        return self.supply_mass_alpha + self.supply_mass_beta
+
+    @property
+    def exhausted_mass(self):
+        """Mass exhausted, both sides [kg]."""
+        return self.exhausted_mass_alpha + self.exhausted_mass_beta
+
+    @property
+    def stored_mass(self):
+        """Mass in the two chambers and the two pipes [kg]."""
+        return (self.stored_mass_chamber_alpha + self.stored_mass_pipe_alpha
+                + self.stored_mass_chamber_beta + self.stored_mass_pipe_beta)
+
+    def since(self, earlier):
+        """Changes from ``earlier`` to these totals, as an ``AirTotals`` of differences.
+
+        ``time`` becomes the elapsed time [s]; ``stored_mass_*`` the change of stored mass.
+        """
+        return AirTotals(*(getattr(self, name) - getattr(earlier, name)
+                           for name in self.__dataclass_fields__))
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened at one instant.
+
+    Attributes
+    ----------
+    time : float
+        When [s].
+    kind : str
+        One of ``EVENT_KINDS``.
+    valve_command : float
+        Command u from this instant on [-].
+    state : ndarray
+        y of Eq. 16 right after the event (at a contact: x on the stop, v = 0).
+    totals : AirTotals
+        Cumulative totals at the event.
+    velocity_range : tuple of float
+        (min, max) piston velocity since the previous valve switch [m/s]; at a contact it
+        includes the impact velocity.
+    """
+
+    time: float
+    kind: str
+    valve_command: float
+    state: np.ndarray = field(repr=False)
+    totals: AirTotals = field(repr=False)
+    velocity_range: tuple
+
+
+@dataclass(frozen=True)
+class BlockResult:
+    """What happened during one call of ``ActuationUnitModel.advance``.
+
+    Attributes
+    ----------
+    start_time, end_time : float
+        The block [s].
+    samples : ndarray, shape (n, len(SAMPLE_COLUMNS))
+        The time history on the grid k * output_interval inside (start, end] (the start time
+        included for the first block after a reset); empty without an output interval.
+    events : tuple of Event
+        Events inside (start, end], in time order.
+    totals_start, totals_end : AirTotals
+        Cumulative totals at the block start and end.
+    state : ndarray
+        y of Eq. 16 at the block end.
+    """
+
+    start_time: float
+    end_time: float
+    samples: np.ndarray = field(repr=False)
+    events: tuple
+    totals_start: AirTotals = field(repr=False)
+    totals_end: AirTotals = field(repr=False)
+    state: np.ndarray = field(repr=False)
+
+    def column(self, name):
+        """One sample column by its name in ``SAMPLE_COLUMNS`` (units there)."""
+        return self.samples[:, SAMPLE_COLUMNS.index(name)]
+
+    @property
+    def time(self):
+        """Sample times [s]."""
+        return self.samples[:, 0]
+
+    @property
+    def change(self):
+        """Totals accumulated during the block (``totals_end.since(totals_start)``)."""
+        return self.totals_end.since(self.totals_start)
+
+    @property
+    def supply_mass(self):
+        """Mass drawn through the supply port during the block [kg]."""
+        return self.change.supply_mass
+
+
+def _is_command_value(valve_command):
+    return isinstance(valve_command, (int, float, np.integer, np.floating))
+
+
+class ActuationUnitModel:
+    """One actuation unit (Eq. 16-24) that keeps its state and advances in blocks.
+
+    Parameters
+    ----------
+    unit : ActuationUnit
+        Parameters; both throttle orifices need a sonic conductance (resolve velocity targets
+        first with :func:`pneumo_twin.models.throttle_target.resolve_velocity_targets`).
+    ambient : Ambient
+        Ambient pressure p_a, absolute [Pa], and temperature T_a [K].
+    supply_pressure : float
+        Supply pressure p_s at the valve inlet for the initial state, absolute [Pa].
+    supply_temperature : float, optional
+        Supply temperature T_s [K]; the ambient temperature if omitted.
+    valve_command : float
+        Initial command u [-]; the unit starts at rest, at the rear end-stop for u <= 0 (side
+        beta at p_s, side alpha at p_a) or at the forward end-stop for u > 0.
+    relative_tolerance : float
+        Local error tolerance of the integrator [-], in (0, 1e-2].
+    laminar_ratio_gap : float
+        Width of the laminar branch of the ISO 6358 flow function [-].
+    stiction_velocity : float
+        Stiction band of the regularised Coulomb friction [m/s].
+    max_step : float
+        Largest integration step [s].
+    orifice_in_parallel : bool
+        Let the throttle orifice pass inflow in parallel with the check valve (see
+        :func:`pneumo_twin.physics.components.throttle_valve_flow`); False is Eq. 12 as
+        published, where a chamber fills only to the pipe pressure minus the cracking pressure.
+    force_window_ramp : float
+        Travel over which a force window sets in and dies out [m]
+        (:func:`pneumo_twin.physics.piston.force_window_weight`).
+
+    Notes
+    -----
+    Isothermal mode holds every temperature at T_a. Convective mode exchanges
+    ``h A (T_a - T)`` over the chamber wall (barrel and end faces, dead volume as an equivalent
+    length) and the pipe wall.
+    Force windows act over [start, end] fractions of the configured stroke, setting in over
+    ``force_window_ramp`` across each inner edge; ``during`` is read against the valve command
+    (forward: u > 0, backward: u <= 0).
+
+    Raises
+    ------
+    DomainError
+        For a missing orifice conductance, invalid ISO 6358 coefficients or a bad option.
+    """
+
+    def __init__(self, unit: ActuationUnit, ambient: Ambient | None = None, *,
+                 supply_pressure: float = 7.1e5, supply_temperature: float | None = None,
+                 valve_command: float = 0.0, relative_tolerance: float = 1e-5,
+                 laminar_ratio_gap: float = LAMINAR_RATIO_GAP,
+                 stiction_velocity: float = STICTION_VELOCITY, max_step: float = 0.02,
+                 orifice_in_parallel: bool = False,
+                 force_window_ramp: float = FORCE_WINDOW_RAMP):
+        self.unit = unit
+        self.ambient = ambient if ambient is not None else Ambient()
+        _check_range("relative_tolerance", relative_tolerance, 0.0, 1e-2, "in (0, 0.01]")
+        _check_range("laminar_ratio_gap", laminar_ratio_gap, 0.0, 0.1, "in (0, 0.1]")
+        _check_range("stiction_velocity", stiction_velocity, 0.0, 1.0, "in (0, 1] m/s")
+        _check_range("max_step", max_step, 0.0, 1.0, "in (0, 1] s")
+        self.relative_tolerance = float(relative_tolerance)
+        self.laminar_ratio_gap = float(laminar_ratio_gap)
+        self.stiction_velocity = float(stiction_velocity)
+        self.orifice_in_parallel = bool(orifice_in_parallel)
+        _check_range("force_window_ramp", force_window_ramp, 0.0, 0.1, "in (0, 0.1] m")
+        self.force_window_ramp = float(force_window_ramp)
+        self.parameters = self._pack_parameters(max_step)
+        self.windows = self._pack_windows()
+        self.counters = np.zeros(kernel.N_COUNTERS, dtype=np.int64)
+        self.reset(valve_command=valve_command, supply_pressure=supply_pressure,
+                   supply_temperature=supply_temperature)
+
+    # -- construction ---------------------------------------------------------------------
+
+    def _pack_parameters(self, max_step):
+        unit = self.unit
+        cylinder, load = unit.cylinder, unit.load
+        parameters = np.zeros(kernel.N_PARAMETERS)
+        parameters[kernel.P_AREA_ALPHA] = cylinder.area_alpha
+        parameters[kernel.P_AREA_BETA] = cylinder.area_beta
+        parameters[kernel.P_DEAD_VOLUME_ALPHA] = cylinder.dead_volume_alpha
+        parameters[kernel.P_DEAD_VOLUME_BETA] = cylinder.dead_volume_beta
+        parameters[kernel.P_MAX_STROKE] = cylinder.max_stroke
+        parameters[kernel.P_STROKE] = unit.stroke
+        parameters[kernel.P_PIPE_VOLUME_ALPHA] = unit.pipe_alpha.volume
+        parameters[kernel.P_PIPE_VOLUME_BETA] = unit.pipe_beta.volume
+        parameters[kernel.P_BORE] = cylinder.bore
+        parameters[kernel.P_PIPE_WALL_AREA_ALPHA] = chamber_physics.pipe_wall_area(
+            unit.pipe_alpha.length, unit.pipe_alpha.inner_diameter)
+        parameters[kernel.P_PIPE_WALL_AREA_BETA] = chamber_physics.pipe_wall_area(
+            unit.pipe_beta.length, unit.pipe_beta.inner_diameter)
+        parameters[kernel.P_MOVING_MASS] = load.moving_mass
+        parameters[kernel.P_COULOMB_FRICTION] = load.coulomb_friction
+        parameters[kernel.P_VISCOUS_FRICTION] = load.viscous_friction
+        parameters[kernel.P_STICTION_VELOCITY] = self.stiction_velocity
+        parameters[kernel.P_GRAVITY_FORCE] = gravity_force(load.moving_mass, load.incline_deg)
+        parameters[kernel.P_AMBIENT_PRESSURE] = self.ambient.pressure
+        parameters[kernel.P_AMBIENT_TEMPERATURE] = self.ambient.temperature
+        ways = (
+            ("directional_valve", unit.directional_valve, kernel.P_VALVE, False),
+            ("throttle_alpha.check_valve", unit.throttle_alpha.check_valve,
+             kernel.P_CHECK_ALPHA, True),
+            ("throttle_alpha.orifice", unit.throttle_alpha.orifice, kernel.P_ORIFICE_ALPHA,
+             False),
+            ("throttle_beta.check_valve", unit.throttle_beta.check_valve, kernel.P_CHECK_BETA,
+             True),
+            ("throttle_beta.orifice", unit.throttle_beta.orifice, kernel.P_ORIFICE_BETA, False),
+        )
+        for name, way, slot, with_cracking in ways:
+            if way.sonic_conductance is None:
+                raise DomainError(name + ".sonic_conductance", None,
+                                  "> 0 m^3/(s Pa) (resolve the velocity target first)")
+            check_valve_way(name, way.sonic_conductance, way.critical_pressure_ratio,
+                            way.subsonic_index, way.cracking_pressure)
+            parameters[slot] = way.sonic_conductance
+            parameters[slot + 1] = way.critical_pressure_ratio
+            parameters[slot + 2] = way.subsonic_index
+            if with_cracking:
+                parameters[slot + 3] = way.cracking_pressure
+        parameters[kernel.P_HEAT_MODE] = _HEAT_MODES[unit.heat_exchange.mode]
+        parameters[kernel.P_HEAT_TRANSFER_COEFFICIENT] = (
+            unit.heat_exchange.heat_transfer_coefficient)
+        parameters[kernel.P_LAMINAR_RATIO_GAP] = self.laminar_ratio_gap
+        parameters[kernel.P_HELD_TEMPERATURE] = self.ambient.temperature
+        parameters[kernel.P_RELATIVE_TOLERANCE] = self.relative_tolerance
+        parameters[kernel.P_MAX_STEP] = max_step
+        parameters[kernel.P_ORIFICE_IN_PARALLEL] = 1.0 if self.orifice_in_parallel else 0.0
+        parameters[kernel.P_FORCE_WINDOW_RAMP] = self.force_window_ramp
+        return parameters
+
+    def _pack_windows(self):
+        stroke = self.unit.stroke
+        rows = [(window.force, window.start_fraction * stroke, window.end_fraction * stroke,
+                 _WINDOW_PHASES[window.during])
+                for window in self.unit.load.forces if window.end_fraction > window.start_fraction]
+        return np.array(rows, dtype=float).reshape(len(rows), 4)
+
+    def _scales(self, supply_pressure):
+        parameters = self.parameters
+        pressure = max(supply_pressure, 2.0 * self.ambient.pressure)
+        temperature = self.ambient.temperature
+        volume_alpha, volume_beta = chamber_physics.chamber_volumes(
+            self.stroke, parameters[kernel.P_AREA_ALPHA], parameters[kernel.P_AREA_BETA],
+            parameters[kernel.P_DEAD_VOLUME_ALPHA], parameters[kernel.P_DEAD_VOLUME_BETA],
+            parameters[kernel.P_MAX_STROKE])
+        volume_beta = (parameters[kernel.P_DEAD_VOLUME_BETA]
+                       + parameters[kernel.P_AREA_BETA] * parameters[kernel.P_MAX_STROKE])
+        volumes = (volume_alpha, parameters[kernel.P_PIPE_VOLUME_ALPHA], volume_beta,
+                   parameters[kernel.P_PIPE_VOLUME_BETA])
+        scales = np.empty(kernel.N_STATE)
+        for slot, volume in zip((kernel.S_MASS_CHAMBER_ALPHA, kernel.S_MASS_PIPE_ALPHA,
+                                 kernel.S_MASS_CHAMBER_BETA, kernel.S_MASS_PIPE_BETA), volumes):
+            scales[slot] = pressure * volume / (GAS_CONSTANT * temperature)
+            scales[slot + 1] = pressure * volume / (HEAT_CAPACITY_RATIO - 1.0)
+        scales[kernel.S_POSITION] = self.stroke
+        scales[kernel.S_VELOCITY] = 1.0
+        total_mass = pressure * sum(volumes) / (GAS_CONSTANT * temperature)
+        total_energy = pressure * sum(volumes)
+        scales[kernel.Q_SUPPLY_ALPHA:kernel.Q_HEAT_ALPHA] = total_mass
+        scales[kernel.Q_HEAT_ALPHA:kernel.N_STATE] = total_energy
+        return scales
+
+    # -- state ----------------------------------------------------------------------------
+
+    @property
+    def stroke(self):
+        """Configured stroke s [m]."""
+        return float(self.unit.stroke)
+
+    @property
+    def time(self):
+        """Time of the model [s] (the end of the last block)."""
+        return self._public_time
+
+    @property
+    def state(self):
+        """y of Eq. 16 at ``time``: T [K], p absolute [Pa], x [m], v [m/s]."""
+        return self._paper(self._state_at(self._public_time))
+
+    @property
+    def totals(self):
+        """Cumulative ``AirTotals`` at ``time``."""
+        return self._public_totals
+
+    @property
+    def valve_command(self):
+        """The command u in force [-]."""
+        return float(self._inputs[kernel.I_VALVE_COMMAND])
+
+    @property
+    def contact(self):
+        """-1 resting on the rear end-stop, +1 on the forward one, 0 free [-]."""
+        contact = kernel.interpolate_state(self._vectors, self._scalars, self._mode,
+                                           self._mode_dense, self._public_time,
+                                           np.empty(kernel.N_STATE))
+        return int(contact)
+
+    def _state_at(self, time):
+        state = np.empty(kernel.N_STATE)
+        kernel.interpolate_state(self._vectors, self._scalars, self._mode, self._mode_dense,
+                                 time, state)
+        return state
+
+    def _paper(self, state):
+        paper = np.empty(10)
+        kernel.paper_state(state, self.parameters, paper)
+        return paper
+
+    def reset(self, *, time=0.0, valve_command=0.0, supply_pressure=7.1e5,
+              supply_temperature=None, state=None):
+        """Put the unit at rest, or in a given state, and zero the totals.
+
+        Parameters
+        ----------
+        time : float
+            Model time after the reset [s].
+        valve_command : float
+            Command u [-] in force from ``time`` on.
+        supply_pressure : float
+            p_s, absolute [Pa] (the resting state's supplied side is at p_s).
+        supply_temperature : float, optional
+            T_s [K], the ambient temperature if omitted.
+        state : array_like, optional
+            y of Eq. 16 (T [K], p absolute [Pa], x [m], v [m/s]); default: at rest on the end-
+            stop that ``valve_command`` drives to, supplied side at p_s, the other at p_a,
+            every temperature T_a. A position on a stop (x <= 0 or x >= s) starts in contact.
+        """
+        supply_temperature = (self.ambient.temperature if supply_temperature is None
+                              else supply_temperature)
+        _check_positive("supply_pressure", supply_pressure, "Pa")
+        _check_positive("supply_temperature", supply_temperature, "K")
+        ambient_pressure, ambient_temperature = self.ambient.pressure, self.ambient.temperature
+        forward = float(valve_command) > 0.0
+        if state is None:
+            high, low = supply_pressure, ambient_pressure
+            pressure_alpha, pressure_beta = (high, low) if forward else (low, high)
+            paper = np.array([ambient_temperature, pressure_alpha, ambient_temperature,
+                              pressure_alpha, self.stroke if forward else 0.0, 0.0,
+                              ambient_temperature, pressure_beta, ambient_temperature,
+                              pressure_beta])
+        else:
+            paper = np.array(state, dtype=float)
+            if paper.shape != (10,):
+                raise DomainError("state", state, "a sequence of 10 values (Eq. 16)")
+            paper[4] = min(max(paper[4], 0.0), self.stroke)
+        if self.parameters[kernel.P_HEAT_MODE] == kernel.HEAT_ISOTHERMAL:
+            paper[[0, 2, 6, 8]] = ambient_temperature
+        for index in (0, 1, 2, 3, 6, 7, 8, 9):
+            _check_positive("state." + STATE_NAMES[index], paper[index], "K or Pa")
+        contact = -1 if paper[4] <= 0.0 else (1 if paper[4] >= self.stroke else 0)
+        if contact:
+            paper[5] = 0.0
+        self._vectors = np.zeros((kernel.N_VECTORS, kernel.N_STATE))
+        kernel.conservative_state(paper, self.parameters, self._vectors[kernel.V_Y])
+        self._scalars = np.zeros(kernel.N_SCALARS)
+        self._scalars[kernel.C_TIME] = time
+        self._scalars[kernel.C_VALID_END] = time
+        self._scalars[kernel.C_H_NEXT] = self.parameters[kernel.P_MAX_STEP]
+        self._scalars[kernel.C_STALE] = 1.0
+        self._scalars[kernel.C_RESTART] = 1.0
+        self._mode = np.array([contact], dtype=np.int64)
+        self._mode_dense = self._mode.copy()
+        self._inputs = np.array([float(valve_command), supply_pressure, supply_temperature])
+        self._scales_array = self._scales(supply_pressure)
+        self._public_time = float(time)
+        self._fresh = True
+        self._sample_interval = 0.0
+        self._sample_index = 0
+        self._pending_events = []
+        self._reset_velocity_tracker()
+        self._public_totals = AirTotals.from_state(time, self._vectors[kernel.V_Y])
+
+    def _reset_velocity_tracker(self):
+        velocity = self._vectors[kernel.V_Y, kernel.S_VELOCITY]
+        self._scalars[kernel.C_V_MAX] = velocity
+        self._scalars[kernel.C_V_MIN] = velocity
+
+    # -- stepping -------------------------------------------------------------------------
+
+    def advance(self, duration, valve_command, supply_pressure, supply_temperature,
+                output_interval=None):
+        """Advance the model by one block with the given inputs.
+
+        Parameters
+        ----------
+        duration : float
+            Length of the block >= 0 [s].
+        valve_command : float or ValveController
+            Command u [-] held over the block, or a controller that switches it at exact
+            times and reacts to end-stop events (the work cycle).
+        supply_pressure : float
+            Supply pressure p_s at the valve inlet over the block, absolute [Pa].
+        supply_temperature : float
+            Supply temperature T_s over the block [K].
+        output_interval : float, optional
+            Sampling interval of the returned time history [s]; samples lie on the grid
+            k * output_interval. None: no samples (totals and events only).
+
+        Returns
+        -------
+        BlockResult
+            Samples, events and air totals of the block.
+
+        Raises
+        ------
+        DomainError
+            For a negative duration or a non-positive supply pressure or temperature.
+        SimulationError
+            When the integrator cannot continue (step size underflow).
+        """
+        if not (math.isfinite(duration) and duration >= 0.0):
+            raise DomainError("duration", duration, ">= 0 s")
+        _check_positive("supply_pressure", supply_pressure, "Pa")
+        _check_positive("supply_temperature", supply_temperature, "K")
+        controller = None if _is_command_value(valve_command) else valve_command
+        if controller is not None and not callable(getattr(controller, "command", None)):
+            raise DomainError("valve_command", valve_command, "a number or a ValveController")
+        start_time = self._public_time
+        end_time = start_time + duration
+        totals_start = self._public_totals
+        samples = self._sample_buffer(duration, output_interval)
+        inputs = self._inputs
+        command = controller.command(start_time) if controller else float(valve_command)
+        supply_changed = supply_pressure != inputs[1] or supply_temperature != inputs[2]
+        if supply_changed or (controller is None and command != inputs[0]):
+            if self._scalars[kernel.C_TIME] > start_time:
+                kernel.rewind(self._vectors, self._scalars, self._mode, self._mode_dense,
+                              start_time)
+                self._pending_events = [event for event in self._pending_events
+                                        if event.time <= start_time]
+                if controller is not None:
+                    controller.rewind(start_time)
+                    command = controller.command(start_time)
+            self._scalars[kernel.C_STALE] = 1.0
+            self._scalars[kernel.C_RESTART] = 1.0
+            inputs[1] = supply_pressure
+            inputs[2] = supply_temperature
+        if command != inputs[0]:
+            self._switch(command)
+        written = 0
+        while True:
+            if controller is not None:
+                now = self._scalars[kernel.C_TIME]
+                command = controller.command(now)
+                if command != inputs[0]:
+                    self._switch(command)
+                switch_time = controller.next_switch_time(now)
+                if switch_time <= now:
+                    raise SimulationError(
+                        f"actuation unit {self.unit.name!r}: the valve controller schedules a "
+                        f"switch at t = {switch_time:.9g} s, not after t = {now:.9g} s")
+            else:
+                switch_time = math.inf
+            status, self._sample_index, count = kernel.advance_kernel(
+                self._vectors, self._scalars, self._mode, self._mode_dense, self.parameters,
+                self.windows, inputs, self._scales_array, end_time, switch_time,
+                self._sample_interval, self._sample_index, samples[written:], self.counters)
+            written += count
+            if status == kernel.STATUS_END:
+                break
+            if status == kernel.STATUS_SWITCH:
+                # A switch past the block end waits for the next block, whose inputs may
+                # still move the integrator back.
+                if self._scalars[kernel.C_TIME] >= end_time:
+                    break
+                continue
+            if status == kernel.STATUS_FAILED:
+                raise SimulationError(
+                    f"actuation unit {self.unit.name!r}: integration failed at "
+                    f"t = {self._scalars[kernel.C_TIME]:.9g} s (step size underflow)")
+            kind = _STATUS_EVENT[status]
+            self._record_event(kind)
+            if controller is not None:
+                controller.on_event(kind, self._scalars[kernel.C_TIME])
+        self._public_time = end_time
+        self._fresh = False
+        events = tuple(event for event in self._pending_events if event.time <= end_time)
+        self._pending_events = [event for event in self._pending_events
+                                if event.time > end_time]
+        state = self._state_at(end_time)
+        self._public_totals = AirTotals.from_state(end_time, state)
+        return BlockResult(start_time, end_time, samples[:written], events, totals_start,
+                           self._public_totals, self._paper(state))
+
+    def _switch(self, command):
+        self._inputs[kernel.I_VALVE_COMMAND] = command
+        self._scalars[kernel.C_STALE] = 1.0
+        self._scalars[kernel.C_RESTART] = 1.0
+        self._record_event("valve_switch")
+        self._reset_velocity_tracker()
+
+    def _record_event(self, kind):
+        time = float(self._scalars[kernel.C_TIME])
+        state = self._vectors[kernel.V_Y].copy()
+        velocity_range = (float(self._scalars[kernel.C_V_MIN]),
+                          float(self._scalars[kernel.C_V_MAX]))
+        self._pending_events.append(Event(time, kind, float(self._inputs[0]),
+                                          self._paper(state), AirTotals.from_state(time, state),
+                                          velocity_range))
+
+    def _sample_buffer(self, duration, output_interval):
+        if output_interval is None:
+            self._sample_interval = 0.0
+            return np.empty((0, kernel.N_SAMPLE_COLUMNS))
+        if not (math.isfinite(output_interval) and output_interval > 0.0):
+            raise DomainError("output_interval", output_interval, "> 0 s")
+        if output_interval != self._sample_interval:
+            ratio = self._public_time / output_interval
+            if self._fresh:
+                self._sample_index = int(math.ceil(ratio - 1e-9))
+            else:
+                self._sample_index = int(math.floor(ratio + 1e-9)) + 1
+            self._sample_interval = float(output_interval)
+        rows = int(duration / output_interval) + 3
+        return np.empty((rows, kernel.N_SAMPLE_COLUMNS))
+
+    # -- the paper's equations, for reference and tests -----------------------------------
+
+    def rhs(self, y, valve_command, supply_pressure, supply_temperature, contact=0):
+        """dy/dt of the paper's state (Eq. 17-24), evaluated with the physics functions.
+
+        Parameters
+        ----------
+        y : array_like
+            y of Eq. 16 (T [K], p absolute [Pa], x [m], v [m/s]).
+        valve_command : float
+            u [-].
+        supply_pressure : float
+            p_s, absolute [Pa].
+        supply_temperature : float
+            T_s [K].
+        contact : int
+            -1 or +1 for a piston resting on an end-stop (x and v frozen), 0 free.
+
+        Returns
+        -------
+        ndarray
+            dy/dt [K/s, Pa/s, m/s, m/s^2].
+
+        Notes
+        -----
+        Independent of the compiled (mass, internal energy) form that ``advance`` integrates;
+        the two agree through dT/dt = (dU/dt - c_v T dm/dt) / (c_v m) and
+        dp/dt = ((gamma - 1) dU/dt - p dV/dt) / V.
+        """
+        unit, ambient, parameters = self.unit, self.ambient, self.parameters
+        (temperature_ca, pressure_ca, temperature_pa, pressure_pa, position, velocity,
+         temperature_cb, pressure_cb, temperature_pb, pressure_pb) = map(float, y)
+        if contact:
+            velocity = 0.0
+        cylinder = unit.cylinder
+        volume_alpha, volume_beta = chamber_physics.chamber_volumes(
+            position, cylinder.area_alpha, cylinder.area_beta, cylinder.dead_volume_alpha,
+            cylinder.dead_volume_beta, cylinder.max_stroke)
+        rate_alpha, rate_beta = chamber_physics.chamber_volume_rates(
+            velocity, cylinder.area_alpha, cylinder.area_beta)
+        forward = valve_command > 0.0
+        heat_mode = unit.heat_exchange.mode
+        coefficient = unit.heat_exchange.heat_transfer_coefficient
+        gap = self.laminar_ratio_gap
+        result = np.zeros(10)
+        sides = (
+            (0, unit.throttle_alpha, unit.pipe_alpha, forward, temperature_ca, pressure_ca,
+             temperature_pa, pressure_pa, volume_alpha, rate_alpha),
+            (6, unit.throttle_beta, unit.pipe_beta, not forward, temperature_cb, pressure_cb,
+             temperature_pb, pressure_pb, volume_beta, rate_beta),
+        )
+        for (offset, throttle, pipe, supplied, temperature_c, pressure_c, temperature_p,
+             pressure_p, volume_c, rate_c) in sides:
+            check, orifice = throttle.check_valve, throttle.orifice
+            throttle_flow, throttle_temperature = throttle_valve_flow(
+                pressure_p, temperature_p, pressure_c, temperature_c,
+                (check.sonic_conductance, check.critical_pressure_ratio, check.subsonic_index,
+                 check.cracking_pressure),
+                (orifice.sonic_conductance, orifice.critical_pressure_ratio,
+                 orifice.subsonic_index), gap)
+            valve = unit.directional_valve
+            valve_flow, valve_temperature = directional_valve_way_flow(
+                supplied, supply_pressure, supply_temperature, pressure_p, temperature_p,
+                ambient.pressure, ambient.temperature, valve.sonic_conductance,
+                valve.critical_pressure_ratio, valve.subsonic_index, gap)
+            if heat_mode == "isothermal":
+                result[offset] = 0.0
+                result[offset + 1] = chamber_physics.isothermal_pressure_rate(
+                    pressure_c, volume_c, rate_c, temperature_c, throttle_flow)
+                result[offset + 2] = 0.0
+                result[offset + 3] = chamber_physics.isothermal_pressure_rate(
+                    pressure_p, pipe.volume, 0.0, temperature_p, valve_flow - throttle_flow)
+                continue
+            heat_chamber = heat_pipe = 0.0
+            if heat_mode == "convective":
+                heat_chamber = chamber_physics.convective_heat_rate(
+                    coefficient, chamber_physics.chamber_wall_area(volume_c, cylinder.bore),
+                    ambient.temperature, temperature_c)
+                heat_pipe = chamber_physics.convective_heat_rate(
+                    coefficient, chamber_physics.pipe_wall_area(pipe.length,
+                                                                pipe.inner_diameter),
+                    ambient.temperature, temperature_p)
+            result[offset] = chamber_physics.chamber_temperature_rate(
+                temperature_c, pressure_c, volume_c, rate_c, throttle_flow,
+                throttle_temperature, heat_chamber)
+            result[offset + 1] = chamber_physics.chamber_pressure_rate(
+                pressure_c, volume_c, rate_c, throttle_flow, throttle_temperature, heat_chamber)
+            result[offset + 2] = chamber_physics.pipe_temperature_rate(
+                temperature_p, pressure_p, pipe.volume, valve_flow, valve_temperature,
+                throttle_flow, throttle_temperature, heat_pipe)
+            result[offset + 3] = chamber_physics.pipe_pressure_rate(
+                pipe.volume, valve_flow, valve_temperature, throttle_flow,
+                throttle_temperature, heat_pipe)
+        if not contact:
+            external = float(parameters[kernel.P_GRAVITY_FORCE])
+            for force, start, end, phase in self.windows:
+                if phase == 0.0 or (phase == 1.0) == forward:
+                    external += force * force_window_weight(position, start, end, self.stroke,
+                                                            self.force_window_ramp)
+            drive = pneumatic_force(pressure_ca, pressure_cb, cylinder.area_alpha,
+                                    cylinder.area_beta, ambient.pressure) - external
+            friction = friction_force(velocity, unit.load.coulomb_friction,
+                                      unit.load.viscous_friction, self.stiction_velocity)
+            result[4] = velocity
+            result[5] = (drive - friction) / unit.load.moving_mass
+        return result
+
+
+def _check_positive(name, value, unit):
+    if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
+            and value > 0.0):
+        raise DomainError(name, value, f"> 0 {unit}")
+
+
+def _check_range(name, value, low_exclusive, high_inclusive, constraint):
+    if not (math.isfinite(value) and low_exclusive < value <= high_inclusive):
+        raise DomainError(name, value, constraint)
