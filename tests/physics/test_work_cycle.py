@@ -1,5 +1,7 @@
 """The work cycle at periodic steady state (paper Section 3-4)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -155,3 +157,26 @@ def test_zero_dwell_and_stop_switch_at_the_contacts(unit_factory, ambient, suppl
     kinds = [event.kind for event in cycle.events]
     assert kinds.index("front_contact") + 1 == kinds.index("valve_switch", 1)
     assert abs(cycle.conservation_residual) <= 1e-6 * cycle.supply_mass
+
+
+def test_a_time_dependent_external_force_is_applied_block_by_block(unit_factory, ambient,
+                                                                   supply_pressure):
+    """F_ext(t, x, v) of Eq. 1: a resistant force in the first 0.1 s of every cycle slows
+    the forward stroke; the same force as a constant block input gives the same cycle."""
+    unit = unit_factory()
+    free = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure,
+                               resolve_targets=False)
+    pushed = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure,
+                                 resolve_targets=False,
+                                 external_force=lambda t, x, v: 60.0 if t < 0.1 else 0.0)
+    assert pushed.forward_motion_time > free.forward_motion_time
+    constant = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure,
+                                   resolve_targets=False,
+                                   external_force=lambda t, x, v: 20.0)
+    windowed = simulate_work_cycle(
+        dataclasses.replace(unit, load=dataclasses.replace(
+            unit.load, forces=(ForceWindow(force=20.0),))),
+        ambient, supply_pressure=supply_pressure, resolve_targets=False)
+    assert constant.supply_mass == pytest.approx(windowed.supply_mass, rel=1e-4)
+    assert constant.forward_motion_time == pytest.approx(windowed.forward_motion_time,
+                                                         rel=1e-3)

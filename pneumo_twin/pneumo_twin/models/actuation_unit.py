@@ -519,7 +519,7 @@ class ActuationUnitModel:
         self._scalars[kernel.C_RESTART] = 1.0
         self._mode = np.array([contact], dtype=np.int64)
         self._mode_dense = self._mode.copy()
-        self._inputs = np.array([float(valve_command), supply_pressure, supply_temperature])
+        self._inputs = np.array([float(valve_command), supply_pressure, supply_temperature, 0.0])
         self._scales_array = self._scales(supply_pressure)
         self._public_time = float(time)
         self._fresh = True
@@ -537,7 +537,7 @@ class ActuationUnitModel:
     # -- stepping -------------------------------------------------------------------------
 
     def advance(self, duration, valve_command, supply_pressure, supply_temperature,
-                output_interval=None):
+                output_interval=None, external_force=0.0):
         """Advance the model by one block with the given inputs.
 
         Parameters
@@ -554,6 +554,10 @@ class ActuationUnitModel:
         output_interval : float, optional
             Sampling interval of the returned time history [s]; samples lie on the grid
             k * output_interval. None: no samples (totals and events only).
+        external_force : float, optional
+            External force held over the block [N], positive opposing the forward motion, on
+            top of gravity and the configured force windows (Eq. 1, F_ext). A force that is a
+            function of time is applied block by block (short blocks where it varies fast).
 
         Returns
         -------
@@ -580,7 +584,11 @@ class ActuationUnitModel:
         samples = self._sample_buffer(duration, output_interval)
         inputs = self._inputs
         command = controller.command(start_time) if controller else float(valve_command)
-        supply_changed = supply_pressure != inputs[1] or supply_temperature != inputs[2]
+        if not math.isfinite(external_force):
+            raise DomainError("external_force", external_force, "a finite force in N")
+        supply_changed = (supply_pressure != inputs[kernel.I_SUPPLY_PRESSURE]
+                          or supply_temperature != inputs[kernel.I_SUPPLY_TEMPERATURE]
+                          or external_force != inputs[kernel.I_EXTERNAL_FORCE])
         if supply_changed or (controller is None and command != inputs[0]):
             if self._scalars[kernel.C_TIME] > start_time:
                 kernel.rewind(self._vectors, self._scalars, self._mode, self._mode_dense,
@@ -592,8 +600,9 @@ class ActuationUnitModel:
                     command = controller.command(start_time)
             self._scalars[kernel.C_STALE] = 1.0
             self._scalars[kernel.C_RESTART] = 1.0
-            inputs[1] = supply_pressure
-            inputs[2] = supply_temperature
+            inputs[kernel.I_SUPPLY_PRESSURE] = supply_pressure
+            inputs[kernel.I_SUPPLY_TEMPERATURE] = supply_temperature
+            inputs[kernel.I_EXTERNAL_FORCE] = external_force
         if command != inputs[0]:
             self._switch(command)
         written = 0

@@ -114,6 +114,8 @@ N_QUADRATURE = N_STATE - N_CORE
 I_VALVE_COMMAND = 0
 I_SUPPLY_PRESSURE = 1
 I_SUPPLY_TEMPERATURE = 2
+I_EXTERNAL_FORCE = 3         # block-held external force [N], positive opposing the forward motion
+N_INPUTS = 4
 
 # Mode slots (int64): contact (-1 rear, 0 free, +1 front).
 M_CONTACT = 0
@@ -226,7 +228,7 @@ def _side_rates(mass_chamber, energy_chamber, mass_pipe, energy_pipe, chamber_vo
 
 @njit(cache=True)
 def _external_force(position, parameters, inputs, windows):
-    force = parameters[P_GRAVITY_FORCE]
+    force = parameters[P_GRAVITY_FORCE] + inputs[I_EXTERNAL_FORCE]
     forward = inputs[I_VALVE_COMMAND] > 0.0
     stroke = parameters[P_STROKE]
     for k in range(windows.shape[0]):

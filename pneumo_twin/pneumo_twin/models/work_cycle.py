@@ -312,7 +312,7 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
                         tolerance=1e-4, min_cycles=2, max_cycles=40, output_interval=1e-3,
                         block_duration=1.0, max_motion_time=30.0, relative_tolerance=1e-5,
                         laminar_ratio_gap=LAMINAR_RATIO_GAP, orifice_in_parallel=False,
-                        resolve_targets=True):
+                        resolve_targets=True, external_force=None, force_block_duration=1e-3):
     """Run the work cycle until it is periodic and return the periodic cycle.
 
     Parameters
@@ -347,6 +347,13 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
     resolve_targets : bool
         Turn the work cycle's velocity targets into orifice conductances first
         (:func:`pneumo_twin.models.throttle_target.resolve_velocity_targets`).
+    external_force : callable, optional
+        ``external_force(time_in_cycle [s], position [m], velocity [m/s]) -> force [N]``,
+        positive opposing the forward motion, on top of gravity and the force windows (Eq. 1);
+        ``time_in_cycle`` counts from the last forward switch. Evaluated at the start of
+        every block of ``force_block_duration`` and held over it.
+    force_block_duration : float
+        Block length used when ``external_force`` is given [s].
 
     Returns
     -------
@@ -394,9 +401,18 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
     evaluated = 0
     last_progress = 0.0
     phase_limit = max_motion_time + work_cycle.dwell_time + work_cycle.stop_time
+    force = 0.0
+    if external_force is not None:
+        if not (math.isfinite(force_block_duration) and force_block_duration > 0.0):
+            raise DomainError("force_block_duration", force_block_duration, "> 0 s")
+        block_duration = min(block_duration, force_block_duration)
     while True:
+        if external_force is not None:
+            cycle_time = model.time - (starts[-1].time if starts else 0.0)
+            state = model.state
+            force = float(external_force(cycle_time, state[4], state[5]))
         block = model.advance(block_duration, controller, supply_pressure, supply_temperature,
-                              output_interval)
+                              output_interval, external_force=force)
         blocks.append(block)
         for event in block.events:
             events.append(event)
