@@ -1,3 +1,7 @@
-"""Benchmarks of pneumo-twin (``model_bench``: the actuation-unit model against real time)."""
+"""Benchmarks of pneumo-twin, each measuring its subject and a baseline side by side.
 
-__all__ = ["model_bench"]
+- ``model_bench``: the actuation-unit model against real time and a solve_ivp baseline;
+- ``supply_bench``: the MacCormack supply network against real time and a numpy baseline.
+"""
+
+__all__ = ["model_bench", "supply_bench"]

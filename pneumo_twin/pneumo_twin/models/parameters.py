@@ -348,6 +348,10 @@ class Machine(ParameterSet):
             for key in ("regulator", "inlet_pipe", "vessel"):
                 if getattr(self, key) is None:
                     problems.append((key, None, "given when supply_model is extended"))
+            for index, unit in enumerate(self.units):
+                if unit.supply_pipe is None:
+                    problems.append((f"units[{index}].supply_pipe", None,
+                                     "given when supply_model is extended"))
         return problems
 
 

@@ -1,0 +1,529 @@
+"""The machine supply network of the paper's extended model (Section 4.2), and the ideal supply.
+
+Offers:
+
+- ``SupplyNetwork``: plant distribution p_d (constant) -> relieving pressure regulator ->
+  inlet pipe -> vessel -> one supply pipe per actuation unit, ending at the unit's
+  directional-valve inlet, where the boundary is the unit's supply-port mass flow. The pipes are
+  discretised with MacCormack's scheme (:mod:`pneumo_twin.physics.pipe_line`).
+- ``IdealSupply``: the constant supply pressure p_s of the paper's Section 3, same interface.
+- ``build_supply``: the one of the two a ``Machine`` asks for (``machine.supply_model``).
+- ``SupplyBlock``: what ``advance`` returns (valve-inlet pressure and temperature sampled over
+  the block, cumulative masses for conservation checks).
+- ``grid_convergence_study``, ``GridRun``: the network run at several grid spacings with
+  CFL-matched time steps under the same draw history.
+
+Both supplies are stateful objects driven by blocks: ``advance(duration, unit_mass_flows)``
+holds each unit's draw constant over the block, or takes one value per time step; the draw is
+the mass flow INTO the unit's supply port [kg/s] (negative when the unit pushes air back).
+The same object serves the distribution ROS node (short blocks at its tick) and the offline
+extended model (long blocks, or one step at a time when coupled to the actuation units).
+
+Notes
+-----
+Pressures absolute [Pa]. Masses are cumulative since construction, so that
+``regulator_inflow_mass - regulator_relief_mass - sum(unit_outflow_mass) - (stored_mass -
+initial_stored_mass)`` is the conservation error (zero to round-off: the scheme is in flux
+form). The supply-network pipes need a heat-exchange choice that ``Machine`` does not carry;
+it is a constructor keyword here (default: a convective wall at the ambient temperature).
+
+References
+----------
+The paper, Section 4.2 and Figure 20 (regulator, 8 m x 25 mm pipe, 9.6 L vessel, 2.40 m x 8 mm
+pipe; 10 mm grid, 2e-5 s step).
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pneumo_twin.errors import DomainError
+from pneumo_twin.models.parameters import Ambient, HeatExchange
+from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
+                                           DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
+                                           DEFAULT_TIME_STEP, PipeNetwork)
+
+__all__ = [
+    "SupplyBlock", "SupplyNetwork", "IdealSupply", "build_supply", "GridRun",
+    "grid_convergence_study", "DEFAULT_PIPE_HEAT_EXCHANGE",
+]
+
+DEFAULT_PIPE_HEAT_EXCHANGE = HeatExchange(mode="convective", heat_transfer_coefficient=20.0)
+"""Wall heat exchange of the supply-network pipes when none is given (assumed: natural and
+mild forced convection, h = 20 W/(m^2 K), wall at the ambient temperature). Pressure waves stay
+adiabatic (their speed is sqrt(gamma R T)); slow flow relaxes towards the wall temperature."""
+
+
+@dataclass(frozen=True)
+class SupplyBlock:
+    """What a supply returns for one ``advance`` block.
+
+    Attributes
+    ----------
+    unit_names : tuple of str
+        The actuation units, in configuration order (rows of the per-unit arrays).
+    time : ndarray, shape (n,)
+        Sample times, the end of each time step of the block [s].
+    valve_inlet_pressure : ndarray, shape (n_units, n)
+        Pressure p_s at each unit's directional-valve inlet, absolute [Pa].
+    valve_inlet_temperature : ndarray, shape (n_units, n)
+        Temperature T_s there [K].
+    regulator_inflow_mass : float
+        Mass taken from the plant distribution since construction [kg].
+    regulator_relief_mass : float
+        Mass vented by the regulator's relief way since construction [kg].
+    unit_outflow_mass : ndarray, shape (n_units,)
+        Mass delivered to each unit since construction [kg].
+    stored_mass : float
+        Mass held in the pipes and the vessel at the end of the block [kg].
+    initial_stored_mass : float
+        The same at construction [kg].
+    """
+
+    unit_names: tuple
+    time: np.ndarray
+    valve_inlet_pressure: np.ndarray
+    valve_inlet_temperature: np.ndarray
+    regulator_inflow_mass: float
+    regulator_relief_mass: float
+    unit_outflow_mass: np.ndarray
+    stored_mass: float
+    initial_stored_mass: float
+
+    @property
+    def mass_balance_error(self):
+        """Inflow - relief - outflow - change of stored mass [kg] (zero to round-off)."""
+        return (self.regulator_inflow_mass - self.regulator_relief_mass
+                - float(np.sum(self.unit_outflow_mass))
+                - (self.stored_mass - self.initial_stored_mass))
+
+
+def _step_count(duration, time_step):
+    if not (isinstance(duration, (int, float, np.floating)) and math.isfinite(duration)
+            and duration >= 0.0):
+        raise DomainError("duration", duration, ">= 0 s")
+    steps = int(round(duration / time_step))
+    if abs(steps * time_step - duration) > 1e-9 * max(1.0, duration) + 1e-6 * time_step:
+        raise DomainError("duration", duration, f"a whole number of time steps of "
+                                                f"{time_step:g} s")
+    return steps
+
+
+def _draw_matrix(unit_names, unit_mass_flows, steps):
+    """Unit draws as ``(rows, n_units)``: one row held over the block, or one row per step."""
+    n_units = len(unit_names)
+    if isinstance(unit_mass_flows, dict):
+        unknown = sorted(set(unit_mass_flows) - set(unit_names))
+        if unknown:
+            raise DomainError("unit_mass_flows", unknown[0],
+                              "a unit name among " + ", ".join(unit_names))
+        columns = [unit_mass_flows.get(name, 0.0) for name in unit_names]
+    else:
+        columns = list(unit_mass_flows) if isinstance(unit_mass_flows, (list, tuple)) \
+            else list(np.atleast_1d(np.asarray(unit_mass_flows, dtype=float)))
+        if len(columns) != n_units:
+            raise DomainError("unit_mass_flows", f"{len(columns)} entries",
+                              f"one per unit ({n_units}), or a mapping unit name -> flow")
+    per_step = any(np.ndim(c) == 1 for c in columns)
+    rows = steps if per_step else 1
+    draws = np.zeros((rows, n_units))
+    for j, column in enumerate(columns):
+        column = np.asarray(column, dtype=float)
+        if column.ndim == 0:
+            draws[:, j] = float(column)
+        elif column.shape == (steps,):
+            draws[:, j] = column
+        else:
+            raise DomainError(f"unit_mass_flows[{unit_names[j]}]", f"shape {column.shape}",
+                              f"a number or one value per time step ({steps},)")
+    if not np.all(np.isfinite(draws)):
+        raise DomainError("unit_mass_flows", "non-finite", "finite mass flows [kg/s]")
+    return draws
+
+
+class SupplyNetwork:
+    """The Section 4.2 supply network of one machine (extended model).
+
+    Parameters
+    ----------
+    machine : pneumo_twin.models.parameters.Machine
+        Its ``regulator``, ``inlet_pipe``, ``vessel`` and every ``unit.supply_pipe`` are used.
+    distribution_pressure : float
+        Plant distribution pressure p_d at the regulator inlet, absolute [Pa] (held constant).
+    ambient : pneumo_twin.models.parameters.Ambient
+        Ambient pressure (relief way) and temperature (walls, initial gas).
+    distribution_temperature : float, optional
+        Temperature of the distribution air [K]; default ``machine.supply_temperature``.
+    grid_spacing : float
+        Cell width of every pipe [m] (the paper: 10 mm).
+    time_step : float
+        Time step [s] (the paper: 2e-5 s); refused with a ``DomainError`` naming the pipe when
+        it breaks the CFL condition.
+    pipe_heat_exchange : pneumo_twin.models.parameters.HeatExchange, optional
+        Wall heat exchange of the pipes; default ``DEFAULT_PIPE_HEAT_EXCHANGE``.
+    friction : {"blasius", "haaland", "none"}
+        Wall-friction model of the pipes.
+    initial_pressure : float, optional
+        Initial uniform pressure of pipes and vessel [Pa]; default the regulator set point.
+    cfl_max, design_mach, artificial_viscosity
+        Passed to :class:`~pneumo_twin.physics.pipe_line.PipeNetwork`.
+
+    Notes
+    -----
+    Topology: reservoir ``distribution`` (p_d) -> regulator -> ``inlet_pipe`` (left end)
+    -> ``vessel`` (right end, direct connection) -> ``supply_pipe[<unit>]`` (left end, direct
+    connection) -> the unit's draw (right end, prescribed mass flow); relief to the
+    reservoir ``ambient``. The regulator starts closed (opening 0).
+    """
+
+    def __init__(self, machine, *, distribution_pressure, ambient=Ambient(),
+                 distribution_temperature=None, grid_spacing=DEFAULT_GRID_SPACING,
+                 time_step=DEFAULT_TIME_STEP, pipe_heat_exchange=None, friction="blasius",
+                 initial_pressure=None, cfl_max=DEFAULT_CFL_MAX, design_mach=DEFAULT_DESIGN_MACH,
+                 artificial_viscosity=DEFAULT_ARTIFICIAL_VISCOSITY):
+        for key in ("regulator", "inlet_pipe", "vessel"):
+            if getattr(machine, key) is None:
+                raise DomainError(f"{machine.name}.{key}", None, "given for the extended supply")
+        for i, unit in enumerate(machine.units):
+            if unit.supply_pipe is None:
+                raise DomainError(f"{machine.name}.units[{i}].supply_pipe", None,
+                                  "given for the extended supply")
+        heat = pipe_heat_exchange or DEFAULT_PIPE_HEAT_EXCHANGE
+        regulator = machine.regulator
+        t_amb = ambient.temperature
+        t_dist = machine.supply_temperature if distribution_temperature is None \
+            else distribution_temperature
+        p0 = regulator.set_pressure if initial_pressure is None else initial_pressure
+        self.machine_name = machine.name
+        self.unit_names = tuple(unit.name for unit in machine.units)
+        self.distribution_pressure = float(distribution_pressure)
+        net = PipeNetwork(time_step, cfl_max=cfl_max, design_mach=design_mach,
+                          artificial_viscosity=artificial_viscosity)
+        pipe_options = dict(grid_spacing=grid_spacing, friction=friction,
+                            heat_exchange=heat.mode,
+                            heat_transfer_coefficient=heat.heat_transfer_coefficient,
+                            wall_temperature=t_amb, initial_pressure=p0,
+                            initial_temperature=t_amb)
+        net.add_reservoir("distribution", distribution_pressure, t_dist)
+        net.add_reservoir("ambient", ambient.pressure, t_amb)
+        net.add_pipe("inlet_pipe", machine.inlet_pipe.length, machine.inlet_pipe.inner_diameter,
+                     roughness=machine.inlet_pipe.roughness, **pipe_options)
+        net.add_volume("vessel", machine.vessel.volume,
+                       heat_exchange=machine.vessel.heat_exchange, initial_pressure=p0,
+                       initial_temperature=t_amb, wall_temperature=t_amb)
+        net.connect_regulator("inlet_pipe", "left", supply="distribution", relief="ambient",
+                              set_pressure=regulator.set_pressure,
+                              sonic_conductance=regulator.sonic_conductance,
+                              critical_pressure_ratio=regulator.critical_pressure_ratio,
+                              relief_sonic_conductance=regulator.relief_sonic_conductance,
+                              proportional_band=regulator.proportional_band,
+                              time_constant=regulator.time_constant)
+        net.connect_volume("inlet_pipe", "right", "vessel")
+        self._pipe_names = []
+        for unit in machine.units:
+            name = f"supply_pipe[{unit.name}]"
+            net.add_pipe(name, unit.supply_pipe.length, unit.supply_pipe.inner_diameter,
+                         roughness=unit.supply_pipe.roughness, **pipe_options)
+            net.connect_volume(name, "left", "vessel")
+            net.connect_flow(name, "right", inflow_temperature=t_amb)
+            net.add_probe("end", name, "right")
+            self._pipe_names.append(name)
+        net.add_probe("volume", "vessel")
+        net.build()
+        self.network = net
+        self.time_step = net.time_step
+        self.initial_stored_mass = net.stored_mass()
+
+    @property
+    def time(self):
+        """Simulated time since construction [s]."""
+        return self.network.time
+
+    @property
+    def cell_count(self):
+        """Number of pipe cells of the network."""
+        return self.network.cell_count
+
+    def valve_inlet_state(self, unit_mass_flows=None):
+        """Current ``(pressure [Pa], temperature [K])`` arrays at the units' valve inlets.
+
+        Parameters
+        ----------
+        unit_mass_flows : optional
+            The draws the face state is evaluated with (as in ``advance``); default zero.
+        """
+        draws = _draw_matrix(self.unit_names, unit_mass_flows if unit_mass_flows is not None
+                             else [0.0] * len(self.unit_names), 1)[0]
+        states = [self.network.end_face_state(name, "right", draws) for name in self._pipe_names]
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def vessel_state(self):
+        """``(pressure [Pa], temperature [K], mass [kg])`` of the vessel."""
+        return self.network.volume_state("vessel")
+
+    def advance(self, duration, unit_mass_flows):
+        """Advance the network by ``duration`` under the units' draws.
+
+        Parameters
+        ----------
+        duration : float
+            Block length [s], a whole number of time steps.
+        unit_mass_flows : sequence or mapping
+            Per unit (configuration order, or a mapping unit name -> value, missing units
+            drawing nothing): the mass flow drawn at its valve inlet [kg/s], a number held
+            over the block or an array with one value per time step.
+
+        Returns
+        -------
+        SupplyBlock
+            Valve-inlet pressure and temperature at the end of every step, and the cumulative
+            masses.
+
+        Raises
+        ------
+        DomainError
+            Bad arguments; a step breaking the CFL condition (naming the pipe, its wave speed
+            and the largest stable step); a draw above the choked capacity of a supply pipe.
+            The network is left at the last completed step.
+        """
+        steps = _step_count(duration, self.time_step)
+        draws = _draw_matrix(self.unit_names, unit_mass_flows, steps)
+        samples = self.network.advance(steps, draws[0] if draws.shape[0] == 1 else draws)
+        n_units = len(self.unit_names)
+        return self._block(samples.time, samples.pressure[:n_units],
+                           samples.temperature[:n_units])
+
+    def _block(self, time, pressure, temperature):
+        supplied, relieved = self.network.regulator_masses("inlet_pipe", "left")
+        return SupplyBlock(
+            unit_names=self.unit_names, time=time, valve_inlet_pressure=pressure,
+            valve_inlet_temperature=temperature, regulator_inflow_mass=supplied,
+            regulator_relief_mass=relieved,
+            unit_outflow_mass=np.array([self.network.flow_mass(j)
+                                        for j in range(len(self.unit_names))]),
+            stored_mass=self.network.stored_mass(),
+            initial_stored_mass=self.initial_stored_mass)
+
+
+class IdealSupply:
+    """The ideal supply of the paper's Section 3: constant p_s and T_s at every valve inlet.
+
+    Parameters
+    ----------
+    unit_names : sequence of str
+        The actuation units.
+    supply_pressure : float
+        p_s, absolute [Pa].
+    supply_temperature : float
+        T_s [K].
+    time_step : float
+        Sampling step of ``advance`` [s].
+
+    Notes
+    -----
+    Same interface as ``SupplyNetwork``: nothing is stored, so the "regulator inflow" is the
+    sum of the draws and the stored mass is zero.
+    """
+
+    def __init__(self, unit_names, supply_pressure, supply_temperature,
+                 time_step=DEFAULT_TIME_STEP):
+        if not (math.isfinite(supply_pressure) and supply_pressure > 0):
+            raise DomainError("supply_pressure", supply_pressure, "> 0 Pa")
+        if not (math.isfinite(supply_temperature) and supply_temperature > 0):
+            raise DomainError("supply_temperature", supply_temperature, "> 0 K")
+        if not (math.isfinite(time_step) and time_step > 0):
+            raise DomainError("time_step", time_step, "> 0 s")
+        self.unit_names = tuple(unit_names)
+        self.supply_pressure = float(supply_pressure)
+        self.supply_temperature = float(supply_temperature)
+        self.time_step = float(time_step)
+        self.time = 0.0
+        self.initial_stored_mass = 0.0
+        self._drawn = np.zeros(len(self.unit_names))
+
+    @classmethod
+    def from_machine(cls, machine, time_step=DEFAULT_TIME_STEP):
+        """The ideal supply of a ``Machine``: its ``supply_pressure`` and ``supply_temperature``."""
+        return cls([unit.name for unit in machine.units], machine.supply_pressure,
+                   machine.supply_temperature, time_step)
+
+    def valve_inlet_state(self, unit_mass_flows=None):
+        """``(pressure [Pa], temperature [K])`` arrays at the valve inlets: p_s and T_s."""
+        n = len(self.unit_names)
+        return np.full(n, self.supply_pressure), np.full(n, self.supply_temperature)
+
+    def advance(self, duration, unit_mass_flows):
+        """Advance by ``duration``; see ``SupplyNetwork.advance``."""
+        steps = _step_count(duration, self.time_step)
+        draws = _draw_matrix(self.unit_names, unit_mass_flows, steps)
+        self._drawn += (draws.sum(axis=0) if draws.shape[0] == steps else draws[0] * steps) \
+            * self.time_step
+        t0 = self.time
+        self.time = t0 + steps * self.time_step
+        n = len(self.unit_names)
+        total = float(self._drawn.sum())
+        return SupplyBlock(
+            unit_names=self.unit_names, time=t0 + self.time_step * np.arange(1, steps + 1),
+            valve_inlet_pressure=np.full((n, steps), self.supply_pressure),
+            valve_inlet_temperature=np.full((n, steps), self.supply_temperature),
+            regulator_inflow_mass=total, regulator_relief_mass=0.0,
+            unit_outflow_mass=self._drawn.copy(), stored_mass=0.0, initial_stored_mass=0.0)
+
+
+def build_supply(machine, *, distribution_pressure, ambient=Ambient(), **options):
+    """The supply a machine's ``supply_model`` asks for.
+
+    Parameters
+    ----------
+    machine : pneumo_twin.models.parameters.Machine
+        The machine.
+    distribution_pressure : float
+        Plant distribution p_d, absolute [Pa] (extended model only).
+    ambient : pneumo_twin.models.parameters.Ambient
+        Ambient conditions.
+    **options
+        ``SupplyNetwork`` keywords (extended), or ``time_step`` (ideal).
+
+    Returns
+    -------
+    SupplyNetwork or IdealSupply
+    """
+    if machine.supply_model == "extended":
+        return SupplyNetwork(machine, distribution_pressure=distribution_pressure,
+                             ambient=ambient, **options)
+    return IdealSupply.from_machine(machine, options.get("time_step", DEFAULT_TIME_STEP))
+
+
+# --- grid convergence -----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class GridRun:
+    """One grid of ``grid_convergence_study``.
+
+    Attributes
+    ----------
+    grid_spacing : float
+        Requested cell width [m].
+    time_step : float
+        CFL-matched time step [s].
+    cells : int
+        Number of pipe cells.
+    time : ndarray, shape (n,)
+        Times of the common comparison base [s] (every ``draw_time_step``).
+    valve_inlet_pressure : ndarray, shape (n_units, n)
+        Valve-inlet pressure on that base, absolute [Pa].
+    regulator_inflow_per_cycle : ndarray, shape (cycles,)
+        Mass taken from the plant distribution in each cycle [kg].
+    unit_outflow_per_cycle : ndarray, shape (n_units, cycles)
+        Mass delivered to each unit in each cycle [kg].
+    stored_mass_change_per_cycle : ndarray, shape (cycles,)
+        Change of the mass stored in pipes and vessel over each cycle [kg].
+    """
+
+    grid_spacing: float
+    time_step: float
+    cells: int
+    time: np.ndarray
+    valve_inlet_pressure: np.ndarray
+    regulator_inflow_per_cycle: np.ndarray
+    unit_outflow_per_cycle: np.ndarray
+    stored_mass_change_per_cycle: np.ndarray
+
+
+def _resample_draw(draw, draw_time_step, time_step, steps):
+    """Per-step draws that carry exactly the mass of a piecewise-constant draw history."""
+    cumulative = np.concatenate([[0.0], np.cumsum(draw) * draw_time_step])
+    edges = np.arange(len(draw) + 1) * draw_time_step
+    mass = np.interp(np.arange(steps + 1) * time_step, edges, cumulative)
+    return np.diff(mass) / time_step
+
+
+def grid_convergence_study(machine, draw_history, *, draw_time_step, distribution_pressure,
+                           ambient=Ambient(), cycles=1,
+                           grid_spacings=(0.04, 0.02, 0.01),
+                           reference_grid_spacing=DEFAULT_GRID_SPACING,
+                           reference_time_step=DEFAULT_TIME_STEP, **options):
+    """Run the supply network of a machine on several grids under one per-cycle draw history.
+
+    Parameters
+    ----------
+    machine : pneumo_twin.models.parameters.Machine
+        The machine (extended supply parameters).
+    draw_history : mapping or sequence
+        Per unit (mapping unit name -> array, or arrays in unit order): the mass flow drawn at
+        its valve inlet over ONE work cycle [kg/s], piecewise constant over samples of
+        ``draw_time_step``; all of the same length. Repeated ``cycles`` times.
+    draw_time_step : float
+        Sample step of the draw history [s]; the cycle lasts ``len(draw) * draw_time_step``.
+    distribution_pressure : float
+        Plant distribution p_d, absolute [Pa].
+    ambient : pneumo_twin.models.parameters.Ambient
+        Ambient conditions.
+    cycles : int
+        Number of cycles simulated.
+    grid_spacings : sequence of float
+        Cell widths to run [m]; the paper's 10 mm with 20 and 40 mm by default.
+    reference_grid_spacing, reference_time_step : float
+        The pair that fixes the Courant number: ``dt = reference_time_step * dx /
+        reference_grid_spacing`` (the paper: 10 mm and 2e-5 s).
+    **options
+        Further ``SupplyNetwork`` keywords (``pipe_heat_exchange``, ``friction``, ...).
+
+    Returns
+    -------
+    list of GridRun
+        One per grid spacing, in the order given.
+
+    Notes
+    -----
+    Each grid receives, step by step, exactly the mass of the draw history (the draw is
+    resampled through its cumulative mass). The valve-inlet pressure is compared on the draw
+    samples' time base. With the actuation units coupled (issue 6, later), the per-cycle air
+    mass of a case (A_331) will differ between grids; for now the draw is prescribed and the
+    grids differ in the pressure they deliver and in the regulator inflow per cycle.
+    """
+    names = tuple(unit.name for unit in machine.units)
+    if isinstance(draw_history, dict):
+        columns = [np.asarray(draw_history.get(name, 0.0), dtype=float) for name in names]
+    else:
+        columns = [np.asarray(c, dtype=float) for c in draw_history]
+    lengths = {c.size for c in columns if c.ndim == 1}
+    if len(columns) != len(names) or len(lengths) != 1:
+        raise DomainError("draw_history", f"{len(columns)} columns",
+                          f"one array per unit ({len(names)}), all of one length")
+    n_samples = lengths.pop()
+    columns = [np.broadcast_to(c, (n_samples,)) for c in columns]
+    cycle_time = n_samples * draw_time_step
+    cycles = int(cycles)
+    if cycles < 1:
+        raise DomainError("cycles", cycles, ">= 1")
+    runs = []
+    for dx in grid_spacings:
+        dt = reference_time_step * dx / reference_grid_spacing
+        supply = SupplyNetwork(machine, distribution_pressure=distribution_pressure,
+                               ambient=ambient, grid_spacing=dx, time_step=dt, **options)
+        steps_per_cycle = int(round(cycle_time / dt))
+        cycle_draws = np.stack([_resample_draw(c, draw_time_step, dt, steps_per_cycle)
+                                for c in columns], axis=1)
+        base = np.arange(1, cycles * n_samples + 1) * draw_time_step
+        pressures = np.zeros((len(names), cycles * n_samples))
+        inflow, outflow, stored = [], [], []
+        previous = supply.advance(0.0, [0.0] * len(names))
+        for k in range(cycles):
+            block = supply.advance(steps_per_cycle * dt, list(cycle_draws.T))
+            window = slice(k * n_samples, (k + 1) * n_samples)
+            for j in range(len(names)):
+                pressures[j, window] = np.interp(base[window], block.time,
+                                                 block.valve_inlet_pressure[j])
+            inflow.append(block.regulator_inflow_mass - previous.regulator_inflow_mass)
+            outflow.append(block.unit_outflow_mass - previous.unit_outflow_mass)
+            stored.append(block.stored_mass - previous.stored_mass)
+            previous = block
+        runs.append(GridRun(grid_spacing=float(dx), time_step=float(dt),
+                            cells=supply.cell_count, time=base,
+                            valve_inlet_pressure=pressures,
+                            regulator_inflow_per_cycle=np.array(inflow),
+                            unit_outflow_per_cycle=np.array(outflow).T,
+                            stored_mass_change_per_cycle=np.array(stored)))
+    return runs
