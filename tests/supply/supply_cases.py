@@ -1,6 +1,6 @@
-"""Parameter sets of the supply-network tests (imported by name: ``supply_cases``): the paper's Section 4.2 machine, built from the
-dataclasses (not from the default configuration file)."""
-
+"""Parameter sets of the supply-network tests: the paper's Section 4.2 machine, built from the
+dataclasses (not from the default configuration file). Imported by name, not as ``conftest``,
+which another test folder also has."""
 
 from pneumo_twin.models.parameters import (ActuationUnit, Ambient, Cylinder, Load, Machine,
                                            Pipe, Regulator, ThrottleValve, ValveWay, Vessel,
