@@ -18,7 +18,7 @@ VERSION = re.search(
 # ROS node executables: (executable name, "module:function").
 # Adding a node is one line here; tests/ros checks each runs `--help`.
 NODES = [
-    # ("actuator_node", "pneumo_twin.nodes.actuator_node:main"),
+    ("recorder", "pneumo_twin.nodes.recorder:main"),
 ]
 
 # Plain command-line tools (also installed to lib/pneumo_twin/).

@@ -1,7 +1,8 @@
 """Benchmarks of pneumo-twin, each measuring its subject and a baseline side by side.
 
 - ``model_bench``: the actuation-unit model against real time and a solve_ivp baseline;
-- ``supply_bench``: the MacCormack supply network against real time and a numpy baseline.
+- ``supply_bench``: the MacCormack supply network against real time and a numpy baseline;
+- ``bag_bench``: recorder throughput (messages and MB per second, drops).
 """
 
-__all__ = ["model_bench", "supply_bench"]
+__all__ = ["model_bench", "supply_bench", "bag_bench"]
