@@ -101,7 +101,8 @@ class NumpyNetwork:
         pr = pl._G1 * (ener - 0.5 * mom * u)
         c[pl._C_F2, sl] = mom * u + pr
         c[pl._C_F3, sl] = u * (ener + pr)
-        c[pl._C_P if src == pl._C_RHO else pl._C_NU, sl] = pr
+        if src == pl._C_RHO:          # the level-n pressure, for the smoothing
+            c[pl._C_P, sl] = pr
         g = np.abs(mom)
         root = np.sqrt(g)
         turbulent = pf[pl._PF_FRIC_TURB] * u * root * np.sqrt(root)

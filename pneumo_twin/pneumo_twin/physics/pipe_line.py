@@ -86,9 +86,10 @@ Perfect gas, constant specific heats (R, gamma of :mod:`pneumo_twin.physics.cons
 friction and heat transfer by quasi-steady correlations; the viscosity of each pipe is
 Sutherland's at its wall temperature (constant along the pipe). Pressures absolute [Pa].
 The compiled kernel is built with fast-math flags except ``nnan``/``ninf``, so that a NaN state
-is still detected by the monitor. Blasius is valid for 4000 < Re < 1e5; above, it under-predicts
-f of a smooth tube (about 8 % at Re = 4e5, a 8 mm supply pipe passing 40 g/s); Haaland, with
-roughness, is offered; it costs a logarithm per cell and stage.
+is still detected by the monitor, and without numba's reference counting (it allocates
+nothing). Blasius is valid for 4000 < Re < 1e5; above, it under-predicts f of a smooth tube
+(about 8 % at Re = 4e5, a 8 mm supply pipe passing 40 g/s); Haaland, with roughness, is
+offered; it costs a logarithm per cell and stage.
 
 References
 ----------
@@ -174,20 +175,26 @@ _SUTHERLAND_S = 110.4
 
 # numba fast-math without the no-NaN / no-Inf assumptions (the blow-up monitor needs them).
 _FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# The compiled kernel, without reference counting (numba's private ``_nrt`` option; the kernel
+# allocates nothing): counting the references of its array arguments costs numba some 10 ns
+# per array and call of a branching function, more than many of the kernel's functions take.
+_JIT = dict(cache=True, fastmath=_FASTMATH, error_model="numpy", _nrt=False)
 
 _FRICTION_CODES = {"none": 0, "blasius": 1, "haaland": 2}
 _HEAT_CODES = {"adiabatic": 0, "convective": 1, "isothermal": 2}
 
 # --- packed-array layout of the compiled network ----------------------------------------------
-# cells[row, i]
-_C_RHO, _C_MOM, _C_ENER, _C_RHO_S, _C_MOM_S, _C_ENER_S, _C_P, _C_F2, _C_F3, _C_S2, _C_S3, \
-    _C_NU = range(12)
-_C_ROWS = 12
-# pipe floats pf[p, col]
+# cells[row, i]: the state (rho, rho u, rho E), the predicted state, the pressure, fluxes and
+# sources of the state (F1 is the momentum), the other state buffer and its pressure (used within
+# ``advance``), the fluxes and sources of the predicted state
+(_C_RHO, _C_MOM, _C_ENER, _C_RHO_S, _C_MOM_S, _C_ENER_S, _C_P, _C_F2, _C_F3, _C_S2, _C_S3,
+ _C_RHO_N, _C_MOM_N, _C_ENER_N, _C_P_N, _C_F2_S, _C_F3_S, _C_S2_S, _C_S3_S) = range(19)
+_C_ROWS = 19
+# pipe floats pf[p, col]; the last, the sum of the cell pressures, is kernel scratch
 (_PF_DX, _PF_AREA, _PF_LAMBDA, _PF_FRIC_LAM, _PF_FRIC_TURB, _PF_TR_C0, _PF_TR_C1, _PF_G_LAM,
  _PF_G_TURB, _PF_RE_COEF, _PF_HAALAND_A, _PF_INV_2D, _PF_HEAT, _PF_TWALL, _PF_WAVE_LIMIT,
- _PF_KAPPA) = range(16)
-_PF_COLS = 16
+ _PF_KAPPA, _PF_PRESSURE_SUM) = range(17)
+_PF_COLS = 17
 # pipe ints pi[p, col]
 _PI_FIRST, _PI_CELLS, _PI_FRICTION, _PI_HEAT = range(4)
 _PI_COLS = 4
@@ -292,9 +299,9 @@ def darcy_friction_factor(reynolds, relative_roughness=0.0, model="blasius"):
 
     Notes
     -----
-    The kernel evaluates the same function cell by cell (without ``pow``: Re^0.25 is
-    ``sqrt(sqrt(Re))``), as the momentum sink ``f rho u |u| / (2 D)``; in the laminar branch
-    that is ``32 mu u / D^2``, finite at u = 0.
+    The kernel evaluates the same function cell by cell (without ``pow``: Re^0.25 from square
+    roots or a Newton iteration), as the momentum sink ``f rho u |u| / (2 D)``; in the laminar
+    branch that is ``32 mu u / D^2``, finite at u = 0.
 
     Examples
     --------
@@ -352,7 +359,7 @@ def largest_stable_time_step(grid_spacing, wave_speed, cfl_max=DEFAULT_CFL_MAX):
 _FACE_VOLUME, _FACE_FLOW, _FACE_ORIFICE = range(3)
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@njit(**_JIT)
 def _face_state(u, rho_c, p_c, a_c, invariant, t_in):
     """Face pressure, density and temperature at outward face velocity ``u``.
 
@@ -373,7 +380,7 @@ def _face_state(u, rho_c, p_c, a_c, invariant, t_in):
     return p_f, rho_f, t_f
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@njit(**_JIT)
 def _way_flow(c, b, m, dpc, p_face, t_face, p_ext, t_ext):
     """Outward flow (pipe face to external port) through one ISO 6358 way [kg/s]."""
     if c <= 0.0:
@@ -383,7 +390,7 @@ def _way_flow(c, b, m, dpc, p_face, t_face, p_ext, t_ext):
     return -_mass_flow(p_ext, p_face, t_ext, c, b, m, dpc, LAMINAR_RATIO_GAP)
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@njit(**_JIT)
 def _face_residual(kind, u, rho_c, p_c, a_c, invariant, t_in, target, area, e, ef, pa, ta,
                    pb, tb):
     """A residual that increases with the outward face velocity u; its root is the face.
@@ -397,7 +404,7 @@ def _face_residual(kind, u, rho_c, p_c, a_c, invariant, t_in, target, area, e, e
     if kind == _FACE_VOLUME:
         if u >= 0.0:
             return pa - p_f
-        return pa * (t_f / ta) ** (_GAMMA / _G1) - p_f
+        return pa * math.sqrt((t_f / ta) ** _PRESSURE_EXPONENT) - p_f  # ^(gamma / (gamma - 1))
     if kind == _FACE_FLOW:
         return rho_f * u - target
     qa = _way_flow(ef[e, _EF_C_A], ef[e, _EF_B_A], ef[e, _EF_M_A], ef[e, _EF_DPC_A],
@@ -407,7 +414,7 @@ def _face_residual(kind, u, rho_c, p_c, a_c, invariant, t_in, target, area, e, e
     return area * rho_f * u - qa - qb
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@njit(**_JIT)
 def _solve_face(kind, u_guess, rho_c, p_c, a_c, invariant, t_in, target, area, e, ef, pa, ta,
                 pb, tb):
     """Root of ``_face_residual`` between sonic inflow and sonic outflow.
@@ -475,9 +482,10 @@ def _solve_face(kind, u_guess, rho_c, p_c, a_c, invariant, t_in, target, area, e
     return u, 0
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _end_flux(e, stage, pf, pi, cells, ef, ei, vf, vi, flows):
-    """Face flux of pipe end ``e`` at ``stage`` (0: level n, 1: predicted, 2: probe only).
+@njit(**_JIT)
+def _end_flux(e, stage, pf, pi, cells, ef, ei, vf, vi, flows, state_row=_C_RHO):
+    """Face flux of pipe end ``e`` at ``stage`` (0: level n, 1: predicted, 2: probe only), the
+    level-n state in the rows ``state_row``.. of ``cells``.
 
     Writes the x-direction face flux (stages 0, 1), the outward mass flows, the face pressure,
     temperature and velocity, and adds the flows to the coupled volumes' rates.
@@ -486,7 +494,7 @@ def _end_flux(e, stage, pf, pi, cells, ef, ei, vf, vi, flows):
     p = ei[e, _EI_PIPE]
     right = e & 1
     i = pi[p, _PI_FIRST] + right * (pi[p, _PI_CELLS] - 1)
-    row = _C_RHO_S if stage == 1 else _C_RHO
+    row = _C_RHO_S if stage == 1 else state_row
     rho_c = cells[row, i]
     mom_c = cells[row + 1, i]
     ener_c = cells[row + 2, i]
@@ -594,227 +602,308 @@ def _end_flux(e, stage, pf, pi, cells, ef, ei, vf, vi, flows):
 
 # --- compiled kernel: the MacCormack stages -------------------------------------------------
 
-# The cell loops index the packed ``cells`` array with unsigned integers: numba then emits no
-# negative-index wraparound (and creates no array views, whose reference counting costs more
-# than a short pipe's loop), and LLVM vectorises the loops.
+# Each step sweeps every pipe twice: ``_predictor`` computes U* and its fluxes and sources,
+# ``_corrector`` the new state (corrector, artificial viscosity, isothermal limit) and the
+# pressures, fluxes and sources the next step starts from. The corrector of a cell reads the
+# old states of its neighbours, so the new state goes to the other of two state buffers, which
+# swap roles every step. The sweeps take the rows of ``cells`` as separate arrays (views):
+# LLVM then vectorises a loop after checking once that its rows do not overlap (rows of one 2-D
+# array of run-time shape would need more checks than it makes). The loops index with unsigned
+# integers, for which numba emits no negative-index wraparound.
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _cell_loop(cells, src, out_p, first, n, friction, fric_lam, fric_turb, tr_c0, tr_c1, g_lam,
-               g_turb, heat_coef, t_wall, wave_limit):
-    """Fluxes F2, F3 (F1 is rho u itself), sources S2, S3 and pressure of n cells.
+@njit(**_JIT)
+def _pipe_coefficients(p, pf, pi):
+    """The constants of ``_cell_fluxes`` for pipe p."""
+    return (1.0 if pi[p, _PI_FRICTION] != 0 else 0.0, pf[p, _PF_FRIC_LAM], pf[p, _PF_FRIC_TURB],
+            pf[p, _PF_TR_C0], pf[p, _PF_TR_C1], pf[p, _PF_G_LAM], pf[p, _PF_G_TURB],
+            pf[p, _PF_HEAT], pf[p, _PF_TWALL])
 
-    Reads the state rows ``src`` (rho), ``src + 1``, ``src + 2``; writes the pressure to row
-    ``out_p``. Friction (``friction`` 0: none, 1: Blasius) in terms of the mass flux
+
+_QUARTER_ROOT_GUESS = int(1.25 * (1023 - 0.048) * 2 ** 52)
+
+
+@njit(**_JIT)
+def _inverse_fourth_root(x):
+    """x^(-1/4) for x > 0 to a few ulp, without sqrt, pow or division: a first guess from the
+    bits of x (the exponent quartered, within 3.2 %), then four Newton steps
+    ``y <- y (5 - x y^4) / 4``, each turning a relative error e into 2.5 e^2."""
+    y = np.int64(_QUARTER_ROOT_GUESS - (np.float64(x).view(np.int64) >> 2)).view(np.float64)
+    for _ in range(4):
+        y2 = y * y
+        y = y * (1.25 - 0.25 * x * y2 * y2)
+    return y
+
+
+@njit(**_JIT)
+def _cell_fluxes(r, m, en, inv_r, coefficients, newton_root):
+    """Velocity, pressure, fluxes F2, F3 (F1 = rho u is the momentum) and sources S2, S3 of the
+    state (r, m, en), ``inv_r = 1 / r``.
+
+    Friction (off, or the Blasius form of ``_pipe_coefficients``) in terms of the mass flux
     g = |rho u|, without division or pow: laminar ``32 mu u / D^2``; Blasius
-    ``0.3164 / (2 D) (mu / D)^(1/4) u g^(3/4)`` with ``g^(3/4) = sqrt(g) sqrt(sqrt(g))``; the
-    transition line ``(c0 + c1 g) u g``.
-    Returns the numbers of cells breaking the CFL limit and of non-physical cells.
+    ``0.3164 / (2 D) (mu / D)^(1/4) u g^(3/4)``; the transition line ``(c0 + c1 g) u g``.
+    ``g^(3/4) = sqrt(g) sqrt(sqrt(g))``, or with ``newton_root`` ``g g^(-1/4)`` by
+    ``_inverse_fourth_root``: the predictor's loop waits on the divider (its division and
+    square roots), the corrector's on the multiply-add units, so the predictor takes the root
+    by Newton's iteration and the corrector by square roots. Haaland pipes get their S2 from
+    ``_haaland_friction``.
     """
-    n_cfl = 0
-    n_bad = 0
-    on = 1.0 if friction != 0 else 0.0
-    base = np.uint64(first)
-    for k in range(n):
-        i = base + np.uint64(k)
-        r = cells[src, i]
-        m = cells[src + 1, i]
-        en = cells[src + 2, i]
-        inv_r = 1.0 / r
-        u = m * inv_r
-        pr = _G1 * (en - 0.5 * m * u)
-        cells[_C_F2, i] = m * u + pr
-        cells[_C_F3, i] = u * (en + pr)
-        cells[out_p, i] = pr
-        g = abs(m)
+    on, fric_lam, fric_turb, tr_c0, tr_c1, g_lam, g_turb, heat_coef, t_wall = coefficients
+    u = m * inv_r
+    pr = _G1 * (en - 0.5 * m * u)
+    g = abs(m)
+    if newton_root:
+        turbulent = fric_turb * u * g * _inverse_fourth_root(g)
+    else:
         root = math.sqrt(g)
         turbulent = fric_turb * u * root * math.sqrt(root)
-        laminar = fric_lam * u
-        transition = (tr_c0 + tr_c1 * g) * u * g
-        cells[_C_S2, i] = -on * (laminar if g < g_lam else
-                                 (transition if g < g_turb else turbulent))
-        cells[_C_S3, i] = heat_coef * (t_wall - pr * inv_r * (1.0 / _R))
-        room = wave_limit - abs(u)
-        n_cfl += (room <= 0.0) | (_GAMMA * pr * inv_r > room * room)
-        n_bad += not ((pr > 0.0) & (r > 0.0))
+    laminar = fric_lam * u
+    transition = (tr_c0 + tr_c1 * g) * u * g
+    s2 = -on * (laminar if g < g_lam else (transition if g < g_turb else turbulent))
+    s3 = heat_coef * (t_wall - pr * inv_r * (1.0 / _R))
+    return u, pr, m * u + pr, u * (en + pr), s2, s3
+
+
+@njit(**_JIT)
+def _store_state(i, r, m, en, state, fluxes, isothermal, e_wall, wave_limit, coefficients):
+    """Store the state (r, m, en) of cell i (held at the wall temperature, internal energy
+    ``e_wall`` per mass, if ``isothermal``) with its pressure, fluxes and sources.
+
+    Returns (CFL broken, non-physical, pressure) of the cell.
+    """
+    rho, mom, ener, pres = state
+    f2, f3, s2, s3 = fluxes
+    inv_r = 1.0 / r
+    if isothermal:
+        en = r * e_wall + 0.5 * m * m * inv_r
+    u, pr, f2[i], f3[i], s2[i], s3[i] = _cell_fluxes(r, m, en, inv_r, coefficients, False)
+    rho[i] = r
+    mom[i] = m
+    ener[i] = en
+    pres[i] = pr
+    room = wave_limit - abs(u)
+    return ((room <= 0.0) | (_GAMMA * pr * inv_r > room * room), not ((pr > 0.0) & (r > 0.0)),
+            pr)
+
+
+@njit(**_JIT)
+def _haaland_friction(p, pf, pi, rho, mom, s2):
+    """Replace S2 by the Haaland friction in a Haaland pipe (a logarithm per cell: kept out of
+    the vector loops)."""
+    if pi[p, _PI_FRICTION] != 2:
+        return
+    fric_lam, tr_c0, tr_c1 = pf[p, _PF_FRIC_LAM], pf[p, _PF_TR_C0], pf[p, _PF_TR_C1]
+    g_lam, g_turb, re_coef = pf[p, _PF_G_LAM], pf[p, _PF_G_TURB], pf[p, _PF_RE_COEF]
+    haaland_a, inv_2d = pf[p, _PF_HAALAND_A], pf[p, _PF_INV_2D]
+    base = np.uint64(pi[p, _PI_FIRST])
+    for k in range(pi[p, _PI_CELLS]):
+        i = base + np.uint64(k)
+        m = mom[i]
+        u = m / rho[i]
+        g = abs(m)
+        if g < g_lam:
+            s2[i] = -fric_lam * u
+        elif g < g_turb:
+            s2[i] = -(tr_c0 + tr_c1 * g) * u * g
+        else:
+            s2[i] = -u * g * inv_2d / (1.8 * math.log10(haaland_a + 6.9 / (g * re_coef))) ** 2
+
+
+@njit(**_JIT)
+def _level_fluxes(p, pf, pi, state, fluxes):
+    """Pressures, fluxes and sources of the state of pipe p, as a step starts from them.
+
+    Returns the numbers of cells breaking the CFL limit and of non-physical cells.
+    """
+    rho, mom, ener, _ = state
+    coefficients = _pipe_coefficients(p, pf, pi)
+    wave_limit = pf[p, _PF_WAVE_LIMIT]
+    base = np.uint64(pi[p, _PI_FIRST])
+    n_cfl = 0
+    n_bad = 0
+    pressure_sum = 0.0
+    for k in range(pi[p, _PI_CELLS]):
+        i = base + np.uint64(k)
+        cfl, bad, pr = _store_state(i, rho[i], mom[i], ener[i], state, fluxes, False, 0.0,
+                                    wave_limit, coefficients)
+        n_cfl += cfl
+        n_bad += bad
+        pressure_sum += pr
+    pf[p, _PF_PRESSURE_SUM] = pressure_sum
+    _haaland_friction(p, pf, pi, rho, mom, fluxes[2])
     return n_cfl, n_bad
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _haaland_friction_loop(cells, src, first, n, fric_lam, tr_c0, tr_c1, g_lam, g_turb,
-                           re_coef, haaland_a, inv_2d):
-    """Replace S2 by the Haaland friction (a logarithm per cell: kept out of the vector loop)."""
-    base = np.uint64(first)
-    for k in range(n):
-        i = base + np.uint64(k)
-        m = cells[src + 1, i]
-        u = m / cells[src, i]
-        g = abs(m)
-        if g < g_lam:
-            cells[_C_S2, i] = -fric_lam * u
-        elif g < g_turb:
-            cells[_C_S2, i] = -(tr_c0 + tr_c1 * g) * u * g
-        else:
-            cells[_C_S2, i] = -u * g * inv_2d / (1.8 * math.log10(haaland_a + 6.9
-                                                                   / (g * re_coef))) ** 2
+@njit(**_JIT)
+def _predict_cell(i, left, right, lam, dt, state, fluxes, predicted, predicted_fluxes,
+                  coefficients):
+    """``U*_i = U_i - lam (F_right - F_left) + dt S_i`` from the fluxes (F1, F2, F3) of its
+    faces; stores U* and its fluxes and sources. Returns 1 for a non-physical U*."""
+    rho, mom, ener, _ = state
+    _, _, s2, s3 = fluxes
+    rho_s, mom_s, ener_s = predicted
+    f2_s, f3_s, s2_s, s3_s = predicted_fluxes
+    r = rho[i] - lam * (right[0] - left[0])
+    m = mom[i] - lam * (right[1] - left[1]) + dt * s2[i]
+    en = ener[i] - lam * (right[2] - left[2]) + dt * s3[i]
+    _, pr, f2_s[i], f3_s[i], s2_s[i], s3_s[i] = _cell_fluxes(r, m, en, 1.0 / r, coefficients,
+                                                              True)
+    rho_s[i] = r
+    mom_s[i] = m
+    ener_s[i] = en
+    return not ((pr > 0.0) & (r > 0.0))
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _fluxes_and_sources(p, src, pf, pi, cells):
-    friction = pi[p, _PI_FRICTION]
-    counts = _cell_loop(cells, src, _C_P if src == _C_RHO else _C_NU, pi[p, _PI_FIRST],
-                        pi[p, _PI_CELLS], friction, pf[p, _PF_FRIC_LAM], pf[p, _PF_FRIC_TURB],
-                        pf[p, _PF_TR_C0], pf[p, _PF_TR_C1], pf[p, _PF_G_LAM],
-                        pf[p, _PF_G_TURB], pf[p, _PF_HEAT], pf[p, _PF_TWALL],
-                        pf[p, _PF_WAVE_LIMIT])
-    if friction == 2:
-        _haaland_friction_loop(cells, src, pi[p, _PI_FIRST], pi[p, _PI_CELLS],
-                               pf[p, _PF_FRIC_LAM], pf[p, _PF_TR_C0], pf[p, _PF_TR_C1],
-                               pf[p, _PF_G_LAM], pf[p, _PF_G_TURB], pf[p, _PF_RE_COEF],
-                               pf[p, _PF_HAALAND_A], pf[p, _PF_INV_2D])
-    return counts
+@njit(**_JIT)
+def _predictor(p, dt, pf, pi, ef, state, fluxes, predicted, predicted_fluxes):
+    """Predictor of pipe p: U* and its fluxes and sources; returns the non-physical cells.
 
-
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _predictor_loop(cells, first, n, lam, dt):
-    """``U*_i = U_i - lam (F_{i+1} - F_i) + dt S_i`` for cells first .. first + n - 1."""
-    base = np.uint64(first)
-    for k in range(n):
-        i = base + np.uint64(k)
-        j = i + np.uint64(1)
-        cells[_C_RHO_S, i] = cells[_C_RHO, i] - lam * (cells[_C_MOM, j] - cells[_C_MOM, i])
-        cells[_C_MOM_S, i] = (cells[_C_MOM, i] - lam * (cells[_C_F2, j] - cells[_C_F2, i])
-                              + dt * cells[_C_S2, i])
-        cells[_C_ENER_S, i] = (cells[_C_ENER, i] - lam * (cells[_C_F3, j] - cells[_C_F3, i])
-                               + dt * cells[_C_S3, i])
-
-
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _corrector_loop(cells, first, n, lam, dt):
-    """``U_i = (U_i + U*_i - lam (F*_i - F*_{i-1}) + dt S*_i) / 2`` for cells first ..
-    first + n - 1 (first >= 1)."""
-    base = np.uint64(first - 1)
-    for k in range(n):
-        h = base + np.uint64(k)
-        i = h + np.uint64(1)
-        cells[_C_RHO, i] = 0.5 * (cells[_C_RHO, i] + cells[_C_RHO_S, i]
-                                  - lam * (cells[_C_MOM_S, i] - cells[_C_MOM_S, h]))
-        cells[_C_MOM, i] = 0.5 * (cells[_C_MOM, i] + cells[_C_MOM_S, i]
-                                  - lam * (cells[_C_F2, i] - cells[_C_F2, h])
-                                  + dt * cells[_C_S2, i])
-        cells[_C_ENER, i] = 0.5 * (cells[_C_ENER, i] + cells[_C_ENER_S, i]
-                                   - lam * (cells[_C_F3, i] - cells[_C_F3, h])
-                                   + dt * cells[_C_S3, i])
-
-
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _predictor(p, dt, pf, pi, cells, ef):
-    first = pi[p, _PI_FIRST]
-    last = first + pi[p, _PI_CELLS] - 1
-    lam = pf[p, _PF_LAMBDA]
-    _predictor_loop(cells, first + 1, last - first - 1, lam, dt)
-    left = 2 * p
-    right = left + 1
-    for row, flux, col in ((_C_RHO, _C_MOM, _EF_F1), (_C_MOM, _C_F2, _EF_F2),
-                           (_C_ENER, _C_F3, _EF_F3)):
-        source = 0.0 if row == _C_RHO else 1.0
-        srow = _C_S2 if row == _C_MOM else _C_S3
-        cells[row + 3, first] = (cells[row, first] - lam * (cells[flux, first + 1]
-                                                            - ef[left, col])
-                                 + source * dt * cells[srow, first])
-        cells[row + 3, last] = (cells[row, last] - lam * (ef[right, col] - cells[flux, last])
-                                + source * dt * cells[srow, last])
-
-
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _corrector(p, dt, pf, pi, cells, ef):
-    first = pi[p, _PI_FIRST]
-    last = first + pi[p, _PI_CELLS] - 1
-    lam = pf[p, _PF_LAMBDA]
-    _corrector_loop(cells, first + 1, last - first - 1, lam, dt)
-    left = 2 * p
-    right = left + 1
-    for row, flux, col in ((_C_RHO, _C_MOM_S, _EF_F1), (_C_MOM, _C_F2, _EF_F2),
-                           (_C_ENER, _C_F3, _EF_F3)):
-        source = 0.0 if row == _C_RHO else 1.0
-        srow = _C_S2 if row == _C_MOM else _C_S3
-        cells[row, first] = 0.5 * (cells[row, first] + cells[row + 3, first]
-                                   - lam * (cells[flux, first] - ef[left, col])
-                                   + source * dt * cells[srow, first])
-        cells[row, last] = 0.5 * (cells[row, last] + cells[row + 3, last]
-                                  - lam * (ef[right, col] - cells[flux, last - 1])
-                                  + source * dt * cells[srow, last])
-
-
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _smoothing_loop(cells, first, n, kappa):
-    """Artificial viscosity on the n cells of one pipe, from the level-n pressure row.
-
-    Face k (between cells k-1 and k) carries ``d = eps (U_k - U_{k-1})``,
-    ``eps = min(kappa max(nu_{k-1}, nu_k) / (4 p_mean), 1/4)``, with the sensor
-    ``nu_k = |p_{k+1} - 2 p_k + p_{k-1}|`` (an end cell takes its neighbour's); the face
-    fluxes are kept in the rows S2, F2, F3, free at this point of the step.
+    Face i carries F(U_i), the end faces the level-n boundary fluxes.
     """
-    base = np.uint64(first)
-    mean_pressure = 0.0
-    for k in range(n):
-        mean_pressure += cells[_C_P, base + np.uint64(k)]
-    gain = kappa * n / (4.0 * mean_pressure)
-    zero = base
-    one = base + np.uint64(1)
-    two = base + np.uint64(2)
-    end = base + np.uint64(n - 1)
-    eps = min(gain * abs(cells[_C_P, two] - 2.0 * cells[_C_P, one] + cells[_C_P, zero]), 0.25)
-    for row, d in ((_C_RHO, _C_S2), (_C_MOM, _C_F2), (_C_ENER, _C_F3)):
-        cells[d, one] = eps * (cells[row, one] - cells[row, zero])
-    for k in range(n - 3):                               # face j + 2
-        j0 = base + np.uint64(k)
-        j1 = j0 + np.uint64(1)
-        j2 = j0 + np.uint64(2)
-        j3 = j0 + np.uint64(3)
-        left_sensor = abs(cells[_C_P, j2] - 2.0 * cells[_C_P, j1] + cells[_C_P, j0])
-        right_sensor = abs(cells[_C_P, j3] - 2.0 * cells[_C_P, j2] + cells[_C_P, j1])
-        eps = gain * (left_sensor if left_sensor > right_sensor else right_sensor)
-        eps = eps if eps < 0.25 else 0.25
-        cells[_C_S2, j2] = eps * (cells[_C_RHO, j2] - cells[_C_RHO, j1])
-        cells[_C_F2, j2] = eps * (cells[_C_MOM, j2] - cells[_C_MOM, j1])
-        cells[_C_F3, j2] = eps * (cells[_C_ENER, j2] - cells[_C_ENER, j1])
-    before = end - np.uint64(1)
-    eps = min(gain * abs(cells[_C_P, end] - 2.0 * cells[_C_P, before]
-                         + cells[_C_P, end - np.uint64(2)]), 0.25)
-    for row, d in ((_C_RHO, _C_S2), (_C_MOM, _C_F2), (_C_ENER, _C_F3)):
-        cells[d, end] = eps * (cells[row, end] - cells[row, before])
-        cells[row, zero] += cells[d, one]
-        cells[row, end] -= cells[d, end]
-    for k in range(n - 2):
-        i = one + np.uint64(k)
-        j = i + np.uint64(1)
-        cells[_C_RHO, i] += cells[_C_S2, j] - cells[_C_S2, i]
-        cells[_C_MOM, i] += cells[_C_F2, j] - cells[_C_F2, i]
-        cells[_C_ENER, i] += cells[_C_F3, j] - cells[_C_F3, i]
-
-
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _isothermal_loop(cells, first, n, e_wall):
-    base = np.uint64(first)
-    for k in range(n):
-        i = base + np.uint64(k)
-        rho = cells[_C_RHO, i]
-        mom = cells[_C_MOM, i]
-        cells[_C_ENER, i] = rho * e_wall + 0.5 * mom * mom / rho
-
-
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _smooth_and_relax(p, pf, pi, cells):
-    """Pressure-switched artificial viscosity (conservative), then the isothermal-wall limit."""
-    first = pi[p, _PI_FIRST]
+    mom = state[1]
+    f2, f3, _, _ = fluxes
+    coefficients = _pipe_coefficients(p, pf, pi)
+    lam = pf[p, _PF_LAMBDA]
     n = pi[p, _PI_CELLS]
-    if pf[p, _PF_KAPPA] > 0.0:
-        _smoothing_loop(cells, first, n, pf[p, _PF_KAPPA])
-    if pi[p, _PI_HEAT] == 2:
-        _isothermal_loop(cells, first, n, _CV * pf[p, _PF_TWALL])
+    first = np.uint64(pi[p, _PI_FIRST])
+    last = first + np.uint64(n - 1)
+    one = np.uint64(1)
+    left = (ef[2 * p, _EF_F1], ef[2 * p, _EF_F2], ef[2 * p, _EF_F3])
+    right = (ef[2 * p + 1, _EF_F1], ef[2 * p + 1, _EF_F2], ef[2 * p + 1, _EF_F3])
+    n_bad = _predict_cell(first, left, (mom[first + one], f2[first + one], f3[first + one]),
+                          lam, dt, state, fluxes, predicted, predicted_fluxes, coefficients)
+    n_bad += _predict_cell(last, (mom[last], f2[last], f3[last]), right, lam, dt, state, fluxes,
+                           predicted, predicted_fluxes, coefficients)
+    for k in range(n - 2):
+        i = first + np.uint64(k + 1)
+        j = i + one
+        n_bad += _predict_cell(i, (mom[i], f2[i], f3[i]), (mom[j], f2[j], f3[j]), lam, dt, state,
+                               fluxes, predicted, predicted_fluxes, coefficients)
+    _haaland_friction(p, pf, pi, predicted[0], predicted[1], predicted_fluxes[2])
+    return n_bad
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@njit(**_JIT)
+def _corrected(i, left, right, lam, dt, state, predicted, predicted_fluxes):
+    """Corrected state ``(U_i + U*_i - lam (F*_right - F*_left) + dt S*_i) / 2`` from the
+    predicted fluxes (F1, F2, F3) of its faces."""
+    rho, mom, ener, _ = state
+    rho_s, mom_s, ener_s = predicted
+    _, _, s2_s, s3_s = predicted_fluxes
+    return (0.5 * (rho[i] + rho_s[i] - lam * (right[0] - left[0])),
+            0.5 * (mom[i] + mom_s[i] - lam * (right[1] - left[1]) + dt * s2_s[i]),
+            0.5 * (ener[i] + ener_s[i] - lam * (right[2] - left[2]) + dt * s3_s[i]))
+
+
+@njit(**_JIT)
+def _predicted_face_flux(k, first, last, ef, p, predicted, predicted_fluxes):
+    """Flux of face k (between cells k - 1 and k) of pipe p at the predicted level: F(U*_{k-1}),
+    or the boundary flux at an end face."""
+    if k == first:
+        return ef[2 * p, _EF_F1], ef[2 * p, _EF_F2], ef[2 * p, _EF_F3]
+    if k == last + np.uint64(1):
+        return ef[2 * p + 1, _EF_F1], ef[2 * p + 1, _EF_F2], ef[2 * p + 1, _EF_F3]
+    h = k - np.uint64(1)
+    return predicted[1][h], predicted_fluxes[0][h], predicted_fluxes[1][h]
+
+
+@njit(**_JIT)
+def _sensor(k, first, last, pres):
+    """``nu_k = |p_{k+1} - 2 p_k + p_{k-1}|``; an end cell takes its neighbour's."""
+    k = min(max(k, first + np.uint64(1)), last - np.uint64(1))
+    return abs(pres[k + np.uint64(1)] - 2.0 * pres[k] + pres[k - np.uint64(1)])
+
+
+@njit(**_JIT)
+def _smoothed(corrected, d_right, d_left):
+    """``Uc + d_right - d_left``: a corrected cell with the viscous fluxes of its faces."""
+    return (corrected[0] + d_right[0] - d_left[0], corrected[1] + d_right[1] - d_left[1],
+            corrected[2] + d_right[2] - d_left[2])
+
+
+@njit(**_JIT)
+def _corrector(p, dt, pf, pi, ef, state, fluxes, predicted, predicted_fluxes, new):
+    """Corrector of pipe p with the artificial viscosity and the isothermal-wall limit: the new
+    state into ``new``, with its pressures, fluxes and sources (over those of ``state``).
+
+    Face k carries F(U*_{k-1}), the end faces the predicted boundary fluxes. Cell i, corrected
+    to Uc_i, receives ``d_{i+1/2} - d_{i-1/2}``, ``d_{i+1/2} = eps_{i+1/2} (Uc_{i+1} - Uc_i)``
+    (module docstring; the sensor ``nu_k`` of the level-n pressures, an end cell taking its
+    neighbour's; no viscous flux through the end faces). The loop over cell i corrects cell
+    i + 1 and carries ``Uc_i``, ``nu_i`` and ``d_{i-1/2}`` over from the previous iteration.
+    Returns the numbers of new cells breaking the CFL limit and of non-physical new cells.
+    """
+    pres = state[3]
+    mom_s = predicted[1]
+    f2_s, f3_s, _, _ = predicted_fluxes
+    coefficients = _pipe_coefficients(p, pf, pi)
+    lam = pf[p, _PF_LAMBDA]
+    wave_limit = pf[p, _PF_WAVE_LIMIT]
+    isothermal = pi[p, _PI_HEAT] == 2
+    e_wall = _CV * pf[p, _PF_TWALL]
+    n = pi[p, _PI_CELLS]
+    gain = pf[p, _PF_KAPPA] * n / (4.0 * pf[p, _PF_PRESSURE_SUM])
+    first = np.uint64(pi[p, _PI_FIRST])
+    last = first + np.uint64(n - 1)
+    one = np.uint64(1)
+    no_flux = (0.0, 0.0, 0.0)
+
+    def corrected(k):
+        return _corrected(k, _predicted_face_flux(k, first, last, ef, p, predicted,
+                                                  predicted_fluxes),
+                          _predicted_face_flux(k + one, first, last, ef, p, predicted,
+                                               predicted_fluxes),
+                          lam, dt, state, predicted, predicted_fluxes)
+
+    def viscous_flux(k, behind, ahead):      # d across face k, between cells k - 1 and k
+        eps = min(gain * max(_sensor(k - one, first, last, pres), _sensor(k, first, last, pres)),
+                  0.25)
+        return (eps * (ahead[0] - behind[0]), eps * (ahead[1] - behind[1]),
+                eps * (ahead[2] - behind[2]))
+
+    def finish(i, cell):
+        return _store_state(i, cell[0], cell[1], cell[2], new, fluxes, isothermal, e_wall,
+                            wave_limit, coefficients)
+
+    uc_first = corrected(first)
+    uc = corrected(first + one)
+    d_behind = viscous_flux(first + one, uc_first, uc)      # the right face of the first cell
+    n_cfl, n_bad, pressure_sum = finish(first, _smoothed(uc_first, d_behind, no_flux))
+    sensor = _sensor(first + one, first, last, pres)
+    for k in range(n - 3):                   # cells first + 1 .. last - 2
+        i = first + np.uint64(k + 1)
+        j = i + one
+        ahead = _corrected(j, (mom_s[i], f2_s[i], f3_s[i]), (mom_s[j], f2_s[j], f3_s[j]), lam,
+                           dt, state, predicted, predicted_fluxes)
+        sensor_ahead = abs(pres[j + one] - 2.0 * pres[j] + pres[i])
+        eps = min(gain * max(sensor, sensor_ahead), 0.25)
+        d_ahead = (eps * (ahead[0] - uc[0]), eps * (ahead[1] - uc[1]), eps * (ahead[2] - uc[2]))
+        cfl, bad, pr = finish(i, _smoothed(uc, d_ahead, d_behind))
+        n_cfl += cfl
+        n_bad += bad
+        pressure_sum += pr
+        uc = ahead
+        sensor = sensor_ahead
+        d_behind = d_ahead
+    # the last two cells afresh from the rows (LLVM vectorises the loop only if nothing it
+    # carries over is used after it)
+    uc_before = corrected(last - one - one)
+    uc = corrected(last - one)
+    uc_last = corrected(last)
+    d_behind = viscous_flux(last - one, uc_before, uc)
+    d_ahead = viscous_flux(last, uc, uc_last)
+    for i, cell in ((last - one, _smoothed(uc, d_ahead, d_behind)),
+                    (last, _smoothed(uc_last, no_flux, d_ahead))):
+        cfl, bad, pr = finish(i, cell)
+        n_cfl += cfl
+        n_bad += bad
+        pressure_sum += pr
+    pf[p, _PF_PRESSURE_SUM] = pressure_sum
+    _haaland_friction(p, pf, pi, new[0], new[1], fluxes[2])
+    return n_cfl, n_bad
+
+
+@njit(**_JIT)
 def _update_volume(v, vf, vi, mass, energy, dest_mass, dest_energy, dest_p, dest_t):
     kind = vi[v]
     if kind == _VOL_ISOTHERMAL:
@@ -826,11 +915,16 @@ def _update_volume(v, vf, vi, mass, energy, dest_mass, dest_energy, dest_p, dest
     vf[v, dest_p] = _vessel_pressure(mass, t, vf[v, _VF_VOLUME])
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _network_step(dt, pf, pi, cells, ef, ei, vf, vi, rf, flows, info):
-    """Advance the whole network by one MacCormack step; returns a status code.
 
-    On a nonzero status the state is left at the start of the step and ``info`` holds
+@njit(**_JIT)
+def _network_step(dt, pf, pi, cells, state_row, ef, ei, vf, vi, rf, flows, info, state,
+                  fluxes, predicted, predicted_fluxes, new):
+    """Advance the whole network by one MacCormack step, from ``state`` (rows ``state_row``..
+    of ``cells``, with its pressures, fluxes and sources) to ``new``.
+
+    Returns (status, done): a nonzero status with done False refuses the step (the state is
+    left at its start); with done True, the step is done but the new state breaks the CFL
+    limit or is non-physical, which refuses the next step. On a nonzero status ``info`` holds
     (pipe or end index, wave speed or flow).
     """
     n_pipes = pf.shape[0]
@@ -847,25 +941,18 @@ def _network_step(dt, pf, pi, cells, ef, ei, vf, vi, rf, flows, info):
         vf[v, _VF_QE] = 0.0
         vf[v, _VF_QM_S] = 0.0
         vf[v, _VF_QE_S] = 0.0
-    # level n: state checks, boundary fluxes, predictor
-    for p in range(n_pipes):
-        n_cfl, n_bad = _fluxes_and_sources(p, _C_RHO, pf, pi, cells)
-        if n_bad > 0:
-            info[0] = p
-            info[1] = np.nan
-            return _STATE_BROKEN
-        if n_cfl > 0:
-            info[0] = p
-            info[1] = _largest_wave_speed(p, pi, cells)
-            return _CFL_BROKEN
+    # level n: boundary fluxes, predictor
     for e in range(n_ends):
-        status = _end_flux(e, 0, pf, pi, cells, ef, ei, vf, vi, flows)
+        status = _end_flux(e, 0, pf, pi, cells, ef, ei, vf, vi, flows, state_row)
         if status != _OK:
             info[0] = e
             info[1] = flows[ei[e, _EI_FLOW]]
-            return status
+            return status, False
+    bad_pipe = -1
     for p in range(n_pipes):
-        _predictor(p, dt, pf, pi, cells, ef)
+        if _predictor(p, dt, pf, pi, ef, state, fluxes, predicted, predicted_fluxes) > 0:
+            if bad_pipe < 0:
+                bad_pipe = p
     for v in range(n_vols):
         if vi[v] != _VOL_RESERVOIR:
             _update_volume(v, vf, vi, vf[v, _VF_MASS] + dt * vf[v, _VF_QM],
@@ -873,21 +960,24 @@ def _network_step(dt, pf, pi, cells, ef, ei, vf, vi, rf, flows, info):
                            _VF_MASS_S, _VF_ENERGY_S, _VF_P_S, _VF_T_S)
     # predicted level: boundary fluxes, corrector
     for e in range(n_ends):
-        status = _end_flux(e, 1, pf, pi, cells, ef, ei, vf, vi, flows)
+        status = _end_flux(e, 1, pf, pi, cells, ef, ei, vf, vi, flows, state_row)
         if status != _OK:
             info[0] = e
             info[1] = flows[ei[e, _EI_FLOW]]
-            return status
-    for p in range(n_pipes):
-        n_cfl, n_bad = _fluxes_and_sources(p, _C_RHO_S, pf, pi, cells)
-        if n_bad > 0:
-            info[0] = p
-            info[1] = np.nan
-            return _STATE_BROKEN
+            return status, False
+    if bad_pipe >= 0:
+        info[0] = bad_pipe
+        info[1] = np.nan
+        return _STATE_BROKEN, False
     # from here on the step is committed
+    status = _OK
     for p in range(n_pipes):
-        _corrector(p, dt, pf, pi, cells, ef)
-        _smooth_and_relax(p, pf, pi, cells)
+        n_cfl, n_bad = _corrector(p, dt, pf, pi, ef, state, fluxes, predicted,
+                                  predicted_fluxes, new)
+        if status == _OK and n_bad + n_cfl > 0:
+            status = _STATE_BROKEN if n_bad > 0 else _CFL_BROKEN
+            info[0] = p
+            info[1] = np.nan if n_bad > 0 else _largest_wave_speed(p, pi, new)
     half_dt = 0.5 * dt
     for v in range(n_vols):
         inflow = half_dt * (vf[v, _VF_QM] + vf[v, _VF_QM_S])
@@ -904,55 +994,91 @@ def _network_step(dt, pf, pi, cells, ef, ei, vf, vi, rf, flows, info):
         if r >= 0:
             target = _opening_target(ef[e, _EF_P], rf[r, _RF_SET], rf[r, _RF_BAND])
             rf[r, _RF_Y] = target + (rf[r, _RF_Y] - target) * rf[r, _RF_LAG]
-    return _OK
+    return status, True
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _largest_wave_speed(p, pi, cells):
+@njit(**_JIT)
+def _largest_wave_speed(p, pi, state):
+    rho, mom, ener, _ = state
     first = pi[p, _PI_FIRST]
     largest = 0.0
     for i in range(first, first + pi[p, _PI_CELLS]):
-        r = cells[_C_RHO, i]
-        u = cells[_C_MOM, i] / r
-        pr = _G1 * (cells[_C_ENER, i] - 0.5 * r * u * u)
+        r = rho[i]
+        u = mom[i] / r
+        pr = _G1 * (ener[i] - 0.5 * r * u * u)
         largest = max(largest, abs(u) + math.sqrt(max(_GAMMA * pr / r, 0.0)))
     return largest
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _sample(probes, pf, pi, cells, ef, ei, vf, vi, flows, out):
+@njit(**_JIT)
+def _sample(probes, pf, pi, cells, state_row, ef, ei, vf, vi, flows, out):
     for j in range(probes.shape[0]):
         kind = probes[j, 0]
         index = probes[j, 1]
         if kind == _PROBE_END:
-            _end_flux(index, 2, pf, pi, cells, ef, ei, vf, vi, flows)
+            _end_flux(index, 2, pf, pi, cells, ef, ei, vf, vi, flows, state_row)
             out[j, 0] = ef[index, _EF_P]
             out[j, 1] = ef[index, _EF_T]
         elif kind == _PROBE_VOLUME:
             out[j, 0] = vf[index, _VF_P]
             out[j, 1] = vf[index, _VF_T]
         else:
-            r = cells[_C_RHO, index]
-            u = cells[_C_MOM, index] / r
-            pr = _G1 * (cells[_C_ENER, index] - 0.5 * r * u * u)
+            r = cells[state_row, index]
+            u = cells[state_row + 1, index] / r
+            pr = _G1 * (cells[state_row + 2, index] - 0.5 * r * u * u)
             out[j, 0] = pr
             out[j, 1] = pr / (r * _R)
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _advance_network(n_steps, dt, pf, pi, cells, ef, ei, vf, vi, rf, flows, per_step_flows,
-                     probes, sample_every, samples, info):
-    """Advance ``n_steps`` steps; returns (status, steps done, samples taken)."""
+@njit(**_JIT)
+def _advance_network(n_steps, dt, pf, pi, cells, rows, ef, ei, vf, vi, rf, flows,
+                     per_step_flows, probes, sample_every, samples, info):
+    """Advance ``n_steps`` steps; returns (status, steps done, samples taken).
+
+    ``rows`` are the rows of ``cells`` as separate arrays. The state alternates between the
+    buffers ``_C_RHO``.. and ``_C_RHO_N``.. from step to step and is left in the first.
+    """
+    if n_steps == 0:
+        return _OK, 0, 0
+    a = (rows[_C_RHO], rows[_C_MOM], rows[_C_ENER], rows[_C_P])
+    b = (rows[_C_RHO_N], rows[_C_MOM_N], rows[_C_ENER_N], rows[_C_P_N])
+    fluxes = (rows[_C_F2], rows[_C_F3], rows[_C_S2], rows[_C_S3])
+    predicted = (rows[_C_RHO_S], rows[_C_MOM_S], rows[_C_ENER_S])
+    predicted_fluxes = (rows[_C_F2_S], rows[_C_F3_S], rows[_C_S2_S], rows[_C_S3_S])
+    status = _OK
+    done = 0
     n_samples = 0
-    for step in range(n_steps):
-        row = flows[step] if per_step_flows else flows[0]
-        status = _network_step(dt, pf, pi, cells, ef, ei, vf, vi, rf, row, info)
-        if status != _OK:
-            return status, step, n_samples
-        if (step + 1) % sample_every == 0:
-            _sample(probes, pf, pi, cells, ef, ei, vf, vi, row, samples[n_samples])
+    for p in range(pf.shape[0]):
+        n_cfl, n_bad = _level_fluxes(p, pf, pi, a, fluxes)
+        if n_bad + n_cfl > 0 and status == _OK:
+            status = _STATE_BROKEN if n_bad > 0 else _CFL_BROKEN
+            info[0] = p
+            info[1] = np.nan if n_bad > 0 else _largest_wave_speed(p, pi, a)
+    while status == _OK and done < n_steps:
+        row = flows[done] if per_step_flows else flows[0]
+        if done % 2 == 0:
+            status, committed = _network_step(dt, pf, pi, cells, _C_RHO, ef, ei, vf, vi, rf,
+                                              row, info, a, fluxes, predicted,
+                                              predicted_fluxes, b)
+        else:
+            status, committed = _network_step(dt, pf, pi, cells, _C_RHO_N, ef, ei, vf, vi, rf,
+                                              row, info, b, fluxes, predicted,
+                                              predicted_fluxes, a)
+        if not committed:
+            break
+        done += 1
+        if done % sample_every == 0:
+            _sample(probes, pf, pi, cells, _C_RHO_N if done % 2 else _C_RHO, ef, ei, vf, vi,
+                    row, samples[n_samples])
             n_samples += 1
-    return _OK, n_steps, n_samples
+        if done == n_steps:
+            status = _OK                      # the next call checks the state again
+    if done % 2:
+        for k in range(cells.shape[1]):
+            cells[_C_RHO, k] = cells[_C_RHO_N, k]
+            cells[_C_MOM, k] = cells[_C_MOM_N, k]
+            cells[_C_ENER, k] = cells[_C_ENER_N, k]
+    return status, done, n_samples
 
 
 # --- the network object ---------------------------------------------------------------------
@@ -1569,8 +1695,9 @@ proportional_band, time_constant, subsonic_index
                 flows = np.zeros((flows.shape[0], 1))
         samples = np.zeros((n_steps // sample_every, len(self._probes), 2))
         t0 = self.time
+        rows = tuple(self._cells)                  # views, for the kernel's vector loops
         status, done, taken = _advance_network(
-            n_steps, self.time_step, self._pf, self._pi, self._cells, self._ef, self._ei,
+            n_steps, self.time_step, self._pf, self._pi, self._cells, rows, self._ef, self._ei,
             self._vf, self._vi, self._rf, flows, per_step, self._probe_array, sample_every,
             samples, self._info)
         self.step_count += done
