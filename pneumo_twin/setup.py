@@ -18,6 +18,10 @@ VERSION = re.search(
 # ROS node executables: (executable name, "module:function").
 # Adding a node is one line here; tests/ros checks each runs `--help`.
 NODES = [
+    ("actuator_node", "pneumo_twin.nodes.actuator_node:main"),
+    ("distribution_node", "pneumo_twin.nodes.distribution_node:main"),
+    ("compressor_node", "pneumo_twin.nodes.compressor_node:main"),
+    ("cycle_controller", "pneumo_twin.nodes.cycle_controller:main"),
     ("recorder", "pneumo_twin.nodes.recorder:main"),
 ]
 

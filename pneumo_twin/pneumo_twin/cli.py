@@ -3,6 +3,12 @@
 Subcommands are registered from the ``SUBCOMMANDS`` table. Adding one is one
 line there, pointing at the functions that implement it::
 
+    Subcommand("run", "the main job: the default plant's ROS twin for ~20 s, live energy table, "
+               "report", run="pneumo_twin.commands.run:run",
+               add_arguments="pneumo_twin.commands.run:add_arguments"),
+    Subcommand("plant", "start a whole plant twin over ROS 2 (one process, or one per node)",
+               run="pneumo_twin.commands.plant:run",
+               add_arguments="pneumo_twin.commands.plant:add_arguments"),
     Subcommand("assess", "assess a plant configuration",
                run="pneumo_twin.assess:run",
                add_arguments="pneumo_twin.assess:add_arguments"),
@@ -51,6 +57,12 @@ SUBCOMMANDS: list[Subcommand] = [
     Subcommand("check", "validate a plant configuration and summarise it",
                run="pneumo_twin.commands.check:run",
                add_arguments="pneumo_twin.commands.check:add_arguments"),
+    Subcommand("run", "the main job: the default plant's ROS twin for ~20 s, live energy table, "
+               "report", run="pneumo_twin.commands.run:run",
+               add_arguments="pneumo_twin.commands.run:add_arguments"),
+    Subcommand("plant", "start a whole plant twin over ROS 2 (one process, or one per node)",
+               run="pneumo_twin.commands.plant:run",
+               add_arguments="pneumo_twin.commands.plant:add_arguments"),
     Subcommand("assess", "electrical energy per cycle of every actuation unit (offline model)",
                run="pneumo_twin.commands.assess:run",
                add_arguments="pneumo_twin.commands.assess:add_arguments"),

@@ -14,6 +14,8 @@ BENCHMARKS = {
               "actuation-unit model: seconds per simulated second vs a solve_ivp baseline"),
     "supply": ("pneumo_twin.bench.supply_bench",
                "MacCormack supply network: real-time factor vs a numpy baseline"),
+    "plant": ("pneumo_twin.bench.plant_bench",
+              "ROS plant twin: CPU per actuator node, units kept in real time"),
     "bag": ("pneumo_twin.bench.bag_bench",
             "MCAP recorder throughput: messages/s and MB/s without drops"),
 }

@@ -1,0 +1,63 @@
+"""``pneumo-twin run [CONFIG]``: the main job, the default plant's twin for a while, with a report.
+
+Starts the plant (default: the embedded ``config/plant.yaml``: one machine, units A/B/C, its
+distribution, the compressor and the cycle controller) in one process, or one process per
+node with ``--processes``, for ``--duration`` seconds of cycling (default 20) or ``--cycles``
+cycles of every unit; prints a live table of the per-actuator and per-machine energy of every
+cycle as it completes, and writes ``out/run-<timestamp>/`` (under ``$PNEUMO_TWIN_ROOT`` when
+set, else the working directory; ``--out DIR`` to choose): report.json,
+energy_per_cycle.png and supply_pressure.png, each written atomically.
+
+``--record`` is the hook of the MCAP recording: for now it says recording is not available
+yet (``pneumo_twin/bag/`` and ``nodes/recorder.py`` are being written).
+
+Offers: add_arguments, run, DEFAULT_DURATION.
+"""
+
+import os
+import sys
+import time
+from pathlib import Path
+
+from pneumo_twin.commands.common import add_config_argument
+from pneumo_twin.commands.plant import add_plant_arguments, execute
+
+__all__ = ["add_arguments", "run", "DEFAULT_DURATION", "main"]
+
+DEFAULT_DURATION = 20.0
+"""Seconds of cycling of the main job when neither --duration nor --cycles is given."""
+
+
+def add_arguments(parser):
+    add_config_argument(parser)
+    add_plant_arguments(parser, default_duration=DEFAULT_DURATION)
+    parser.add_argument("--out", metavar="DIR",
+                        help="report folder (default out/run-<timestamp>/)")
+
+
+def run(args):
+    if args.cycles is not None:
+        args.duration = None
+    if args.out:
+        out = Path(args.out)
+    else:
+        root = Path(os.environ.get("PNEUMO_TWIN_ROOT") or ".")
+        out = root / "out" / time.strftime("run-%Y%m%d-%H%M%S")
+    what = f"{args.cycles} cycles" if args.cycles else f"{args.duration:g} s"
+    mode = "one process per node" if args.processes else "one process"
+    print(f"pneumo-twin run: {args.config or 'the default plant'}, {what}, {mode}; "
+          f"report in {out}", file=sys.stderr)
+    return execute(args, args.config, out)
+
+
+def main(argv=None):
+    """``python -m pneumo_twin.commands.run``: the same as ``pneumo-twin run``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="pneumo-twin run", description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

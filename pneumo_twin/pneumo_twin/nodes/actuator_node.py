@@ -1,0 +1,473 @@
+"""The ``actuator_node``: one actuation unit of the plant YAML, integrated in real time.
+
+The node owns an :class:`~pneumo_twin.models.actuation_unit.ActuationUnitModel` whose time is
+locked to the node's ROS clock (the wall clock, or ``/clock`` with ``use_sim_time``). A timer
+at ``rate`` advances the model to "now" in one ``advance()`` call per tick, split at the stamp
+of each valve command that falls inside the tick (a command stamped in the past is applied on
+arrival). Inputs: ``/<machine>/<unit>/valve_command`` (ValveCommand) and
+``/<machine>/<unit>/supply`` (SupplyPressure, low-pass filtered as in the offline model,
+:class:`~pneumo_twin.models.machine.SupplyFilter`). Outputs:
+
+- ``/<machine>/<unit>/state`` (ActuatorState) at ``state_rate``, and one extra state at each
+  end-stop contact or release, stamped at the event (the end-stop sensor a real controller
+  reads);
+- ``/<machine>/<unit>/supply_draw`` (SupplyDraw) at ``draw_rate``: the CUMULATIVE supply-port
+  mass on a grid of ``draw_sample_period``, so a lost message loses no mass; a last message
+  on shutdown;
+- ``/<machine>/<unit>/cycle_report`` (CycleReport) at the end of every work cycle: at the next
+  EXTEND, or at a command whose ``cycle_index`` is above the current cycle's (the end marker
+  of a controller that stops);
+- ``/diagnostics`` at ~1 Hz: lag behind the clock, overruns (WARN), cumulative mass.
+
+Real time: ``lag`` is the clock time at the end of a tick minus the model time it reached
+(the tick's start); ``tick_delay`` how much later than one period after the previous tick a
+tick started. A tick with either above ``lag_limit`` is an overrun: counted and reported at
+WARN level until ``diagnostics_period`` passes without one. The figures (``max_lag``,
+``lag_p50``, ``lag_p99``, ``max_tick_delay``, ``tick_delay_p99``, ``overruns``, ``ticks``)
+count from the first valve command on (the start-up of a plant's processes is not counted).
+
+Offers: ActuatorNode, PARAMS, main.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import time
+from collections import deque
+
+import numpy as np
+
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+
+from pneumo_msgs.msg import ActuatorState, CycleReport, SupplyDraw, SupplyPressure, ValveCommand
+from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
+from pneumo_twin.models.machine import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
+                                        CycleTracker, SupplyFilter, cycle_energy_figures,
+                                        energy_reference, initial_supply_state, resolve_unit)
+from pneumo_twin.models.measured import specific_power_curve
+from pneumo_twin.nodes import interface
+from pneumo_twin.nodes.common import (PLANT_PARAMS, Diagnostics, ModelClock, Param,
+                                      declare_params, load_plant_selection, node_main,
+                                      range_check_callback)
+
+__all__ = ["ActuatorNode", "PARAMS", "main"]
+
+PARAMS = PLANT_PARAMS + (
+    Param("unit", "", "actuation unit name in the machine (required)"),
+    Param("rate", 100.0, "model tick rate [Hz]: the model is advanced to the clock this often",
+          floats=(1.0, 1000.0)),
+    Param("state_rate", 100.0, "ActuatorState publication rate [Hz] (at most the tick rate)",
+          floats=(0.1, 1000.0), read_only=False),
+    Param("draw_rate", 50.0, "SupplyDraw publication rate [Hz] (each message carries the "
+          "samples since the previous one)", floats=(1.0, 1000.0)),
+    Param("draw_sample_period", DEFAULT_COUPLING_INTERVAL,
+          "spacing of the cumulative-mass samples in SupplyDraw [s]", floats=(1e-4, 0.1)),
+    Param("supply_filter_time", DEFAULT_SUPPLY_FILTER_TIME,
+          "time constant of the low-pass filter on the received supply pressure [s], "
+          "0 = none", floats=(0.0, 1.0)),
+    Param("relative_tolerance", 1e-5, "integrator local error tolerance [-]",
+          floats=(1e-9, 1e-2)),
+    Param("lag_limit", 5e-3, "lag or tick delay above which a tick is an overrun [s]",
+          floats=(1e-4, 1.0), read_only=False),
+    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
+          floats=(0.1, 60.0), read_only=False),
+    Param("drop_every_n_draw", 0, "TESTING: do not publish every n-th SupplyDraw message "
+                                  "(0 = publish all) [-]", integers=(0, 1_000_000),
+          read_only=False),
+    Param("inject_delay", 0.0, "TESTING: busy-wait this long in every tick [s] (provokes "
+                               "overruns)", floats=(0.0, 1.0), read_only=False),
+)
+
+LAG_HISTORY = 6000  # ticks kept for the lag percentiles of the diagnostics (60 s at 100 Hz)
+
+_MASS_ALPHA = SAMPLE_COLUMNS.index("supply_mass_alpha")
+_MASS_BETA = SAMPLE_COLUMNS.index("supply_mass_beta")
+_FLOW_ALPHA = SAMPLE_COLUMNS.index("valve_flow_alpha")
+_FLOW_BETA = SAMPLE_COLUMNS.index("valve_flow_beta")
+_COMMAND = SAMPLE_COLUMNS.index("valve_command")
+_TIME = SAMPLE_COLUMNS.index("time")
+_Y = [SAMPLE_COLUMNS.index(name) for name in (
+    "chamber_temperature_alpha", "chamber_pressure_alpha", "pipe_temperature_alpha",
+    "pipe_pressure_alpha", "position", "velocity", "chamber_temperature_beta",
+    "chamber_pressure_beta", "pipe_temperature_beta", "pipe_pressure_beta")]
+_THROTTLE_ALPHA = SAMPLE_COLUMNS.index("throttle_flow_alpha")
+_THROTTLE_BETA = SAMPLE_COLUMNS.index("throttle_flow_beta")
+_EVENT_PHASE = {"front_contact": ActuatorState.PHASE_DWELL,
+                "rear_contact": ActuatorState.PHASE_STOP,
+                "front_release": ActuatorState.PHASE_BACKWARD,
+                "rear_release": ActuatorState.PHASE_FORWARD}
+
+
+class ActuatorNode(Node):
+    """One actuation unit in real time (see the module docstring).
+
+    Raises
+    ------
+    ConfigError, NodeStartError, DomainError
+        For a bad configuration, selection or parameter (one line).
+    """
+
+    def __init__(self, node_name="actuator_node", **kwargs):
+        super().__init__(node_name, **kwargs)
+        values = declare_params(self, PARAMS)
+        selection = load_plant_selection(values["config"], values["machine"], values["unit"])
+        self.plant, self.machine, raw_unit = (selection.plant, selection.machine,
+                                              selection.unit)
+        self.unit = resolve_unit(self.machine, raw_unit, self.plant.ambient)
+        curve = specific_power_curve(self.plant.compressor, selection.config_dir)
+        self.specific_energy = float(curve.specific_energy(self.plant.distribution_pressure))
+        self.reference = energy_reference(self.plant, self.machine, self.unit,
+                                          self.specific_energy)
+        self.period = 1.0 / values["rate"]
+        self.state_period = 1.0 / values["state_rate"]
+        self.draw_period = float(values["draw_sample_period"])
+        self.draw_publish_period = 1.0 / values["draw_rate"]
+        self._draw_due = 0.0
+        self.lag_limit = float(values["lag_limit"])
+        self.drop_every = int(values["drop_every_n_draw"])
+        self.inject_delay = float(values["inject_delay"])
+
+        # The model, its inputs and bookkeeping.
+        pressure, temperature = initial_supply_state(self.machine, self.plant.ambient)
+        self.model = ActuationUnitModel(self.unit, self.plant.ambient,
+                                        supply_pressure=pressure,
+                                        supply_temperature=temperature, valve_command=0.0,
+                                        relative_tolerance=values["relative_tolerance"])
+        # Load the compiled kernels now, not in the first tick.
+        ActuationUnitModel(self.unit, self.plant.ambient, supply_pressure=pressure,
+                           supply_temperature=temperature).advance(
+            1e-3, 1.0, pressure, temperature, output_interval=self.draw_period)
+        self.filter = SupplyFilter(values["supply_filter_time"], pressure, temperature)
+        self.tracker = CycleTracker(self.unit.name)
+        self.clock = ModelClock(self)
+        self._command = 0.0
+        self._command_cycle = 0
+        self._pending = []            # (model time, sequence, command, cycle_index)
+        self._sequence = 0
+        self._last_supply_time = None
+        self._supply_messages = 0
+        self._draw_samples = []       # rows (time, cumulative, flow) not yet published
+        self._last_draw = (0.0, 0.0)  # (model time, cumulative mass) of the last sample
+        self._draw_messages = 0
+        self._draw_dropped = 0
+        self._state_due = 0.0
+        self._last_target = None
+        self.stats = {"ticks": 0, "overruns": 0, "max_lag": 0.0, "last_lag": 0.0,
+                      "max_tick_delay": 0.0, "cycles": 0}
+        self._overrun_time = -math.inf
+        self._supply_alive = None
+        self._cycling = False
+        self._lags = deque(maxlen=LAG_HISTORY)
+        self._delays = deque(maxlen=LAG_HISTORY)
+
+        machine, unit = self.machine.name, self.unit.name
+        self.state_pub = self.create_publisher(ActuatorState,
+                                               interface.state_topic(machine, unit),
+                                               interface.STATE_QOS)
+        self.draw_pub = self.create_publisher(SupplyDraw,
+                                              interface.supply_draw_topic(machine, unit),
+                                              interface.DRAW_QOS)
+        self.report_pub = self.create_publisher(CycleReport,
+                                                interface.cycle_report_topic(machine, unit),
+                                                interface.REPORT_QOS)
+        self.command_sub = self.create_subscription(
+            ValveCommand, interface.valve_command_topic(machine, unit), self.on_command,
+            interface.COMMAND_QOS)
+        self.supply_sub = self.create_subscription(
+            SupplyPressure, interface.supply_topic(machine, unit), self.on_supply,
+            interface.SUPPLY_QOS,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_supply_liveliness))
+        self.diagnostics = Diagnostics(self, f"pneumo_twin/{machine}/{unit}/actuator",
+                                       f"{machine}/{unit}", values["diagnostics_period"],
+                                       self.collect_diagnostics)
+        self.add_on_set_parameters_callback(range_check_callback(PARAMS))
+        self.add_post_set_parameters_callback(self.on_parameters_set)
+        self.timer = self.create_timer(self.period, self.on_tick)
+
+    # -- parameters -----------------------------------------------------------------------
+
+    def on_parameters_set(self, parameters):
+        for parameter in parameters:
+            if parameter.name == "state_rate":
+                self.state_period = 1.0 / parameter.value
+            elif parameter.name == "lag_limit":
+                self.lag_limit = float(parameter.value)
+            elif parameter.name == "drop_every_n_draw":
+                self.drop_every = int(parameter.value)
+            elif parameter.name == "inject_delay":
+                self.inject_delay = float(parameter.value)
+            elif parameter.name == "diagnostics_period":
+                self.diagnostics.set_period(float(parameter.value))
+
+    # -- inputs ---------------------------------------------------------------------------
+
+    def on_command(self, msg):
+        """Queue a valve command at its stamp (model time)."""
+        if msg.unit and msg.unit != self.unit.name:
+            return
+        if not self.clock.started:
+            return
+        command = 1.0 if msg.command == ValveCommand.EXTEND else 0.0
+        self._sequence += 1
+        bisect.insort(self._pending, (self.clock.to_model(msg.header.stamp), self._sequence,
+                                      command, int(msg.cycle_index)))
+
+    def on_supply(self, msg):
+        """Filter the received valve-inlet samples (held input between samples)."""
+        if not self.clock.started or not msg.pressure:
+            return
+        last = self.clock.to_model(msg.header.stamp)
+        n = len(msg.pressure)
+        for i in range(n):
+            sample_time = last - (n - 1 - i) * msg.sample_period
+            if self._last_supply_time is not None and sample_time <= self._last_supply_time:
+                continue
+            dt = (sample_time - self._last_supply_time if self._last_supply_time is not None
+                  else msg.sample_period)
+            temperature = msg.temperature[i] if i < len(msg.temperature) else \
+                self.filter.temperature
+            self.filter.update(float(msg.pressure[i]), float(temperature), dt)
+            self._last_supply_time = sample_time
+        self._supply_messages += 1
+
+    def on_supply_liveliness(self, info):
+        self._supply_alive = info.alive_count > 0
+        self.diagnostics.publish_if_changed()
+
+    # -- the tick -------------------------------------------------------------------------
+
+    def on_tick(self):
+        target = self.clock.now()
+        if target is None or target <= self.model.time:
+            return
+        if self._cycling is False and self._pending:
+            # real-time figures count from the first valve command on
+            self._cycling = True
+            self.stats.update(max_lag=0.0, max_tick_delay=0.0, overruns=0, ticks=0)
+            self._lags.clear()
+            self._delays.clear()
+        if self.inject_delay > 0.0:
+            end = time.perf_counter() + self.inject_delay
+            while time.perf_counter() < end:
+                pass
+        delay = 0.0 if self._last_target is None else target - self._last_target - self.period
+        self._last_target = target
+        self.advance_to(target)
+        if target >= self._draw_due:
+            self.publish_draw()
+            self._draw_due = target + self.draw_publish_period * 0.999
+        if target >= self._state_due:
+            self.publish_state()
+            self._state_due = target + self.state_period * 0.999
+        lag = self.clock.now() - target
+        stats = self.stats
+        stats["ticks"] += 1
+        stats["last_lag"] = lag
+        stats["max_lag"] = max(stats["max_lag"], lag)
+        stats["max_tick_delay"] = max(stats["max_tick_delay"], delay)
+        self._lags.append(lag)
+        self._delays.append(delay)
+        if lag > self.lag_limit or delay > self.lag_limit:
+            stats["overruns"] += 1
+            first = self._overrun_time < target - self.diagnostics_period_s()
+            self._overrun_time = target
+            if first:
+                self.diagnostics.publish()
+
+    def diagnostics_period_s(self):
+        return float(self.get_parameter("diagnostics_period").value)
+
+    def advance_to(self, target):
+        """Advance the model to ``target`` [s], applying the queued commands at their stamps."""
+        while self._pending and self._pending[0][0] <= target:
+            stamp, _, command, cycle_index = self._pending.pop(0)
+            if stamp > self.model.time:
+                self._advance_block(stamp - self.model.time)
+            self._apply_command(command, cycle_index)
+        if target > self.model.time:
+            self._advance_block(target - self.model.time)
+
+    def _apply_command(self, command, cycle_index):
+        if command > 0.0:
+            self._command_cycle = cycle_index
+        elif cycle_index > self._command_cycle and command == self._command:
+            # End marker: the controller closes the cycle without starting another.
+            record = self.tracker.close(self.model.time, self.model.totals)
+            if record is not None:
+                self.publish_report(record)
+            self._command_cycle = cycle_index
+        self._command = command
+
+    def _advance_block(self, duration):
+        pressure, temperature = self.filter.pressure, self.filter.temperature
+        block = self.model.advance(duration, self._command, float(pressure),
+                                   float(temperature), output_interval=self.draw_period)
+        samples = block.samples
+        if len(samples):
+            cumulative = samples[:, _MASS_ALPHA] + samples[:, _MASS_BETA]
+            flows = [row[_FLOW_ALPHA] if row[_COMMAND] > 0.0 else row[_FLOW_BETA]
+                     for row in samples]
+            self._draw_samples.extend(zip(samples[:, _TIME], cumulative, flows))
+            self._last_row = samples[-1]
+        for event in block.events:
+            if event.kind in _EVENT_PHASE:
+                self.publish_event_state(event)
+        for record in self.tracker.feed(block.events):
+            self.publish_report(record)
+
+    # -- outputs --------------------------------------------------------------------------
+
+    def publish_draw(self):
+        """Publish the cumulative-mass samples gathered since the last message."""
+        rows, self._draw_samples = self._draw_samples, []
+        if not rows:
+            return
+        self._draw_messages += 1
+        if self.drop_every > 0 and self._draw_messages % self.drop_every == 0:
+            self._draw_dropped += 1
+            self._last_draw = (float(rows[-1][0]), float(rows[-1][1]))
+            return
+        self._send_draw(rows)
+
+    def _send_draw(self, rows):
+        msg = SupplyDraw(machine=self.machine.name, unit=self.unit.name,
+                         cycle_index=self.tracker.cycle_index + (1 if self.tracker.open else 0))
+        self.clock.to_stamp(rows[-1][0], msg.header.stamp)
+        msg.sample_period = self.draw_period if len(rows) > 1 else 0.0
+        msg.cumulative_mass = [float(r[1]) for r in rows]
+        msg.mass_flow = [float(r[2]) for r in rows]
+        self._last_draw = (float(rows[-1][0]), float(rows[-1][1]))
+        self.draw_pub.publish(msg)
+
+    def publish_final_draw(self):
+        """Publish the pending samples and one last sample at the model time (never dropped)."""
+        rows, self._draw_samples = self._draw_samples, []
+        if rows:
+            self._send_draw(rows)
+        if not rows or rows[-1][0] < self.model.time:
+            self._send_draw([(self.model.time, self.model.totals.supply_mass, math.nan)])
+
+    def _phase(self, command, contact):
+        if command > 0.0:
+            return ActuatorState.PHASE_DWELL if contact > 0 else ActuatorState.PHASE_FORWARD
+        return ActuatorState.PHASE_STOP if contact < 0 else ActuatorState.PHASE_BACKWARD
+
+    def _state_msg(self, stamp_time, y, command, phase):
+        msg = ActuatorState(unit=self.unit.name, phase=phase,
+                            cycle_index=self.tracker.cycle_index + (1 if self.tracker.open
+                                                                    else 0))
+        self.clock.to_stamp(stamp_time, msg.header.stamp)
+        msg.valve_command = ValveCommand.EXTEND if command > 0.0 else ValveCommand.RETRACT
+        (msg.chamber_alpha_temperature, msg.chamber_alpha_pressure,
+         msg.pipe_alpha_temperature, msg.pipe_alpha_pressure, msg.position, msg.velocity,
+         msg.chamber_beta_temperature, msg.chamber_beta_pressure,
+         msg.pipe_beta_temperature, msg.pipe_beta_pressure) = (float(v) for v in y)
+        msg.supply_pressure = float(self.filter.pressure)
+        msg.supply_temperature = float(self.filter.temperature)
+        return msg
+
+    def publish_state(self):
+        """The state at the model time (flows from the last draw sample)."""
+        y = self.model.state
+        msg = self._state_msg(self.model.time, y, self._command,
+                              self._phase(self._command, self.model.contact))
+        row = getattr(self, "_last_row", None)
+        if row is not None:
+            msg.valve_alpha_mass_flow = float(row[_FLOW_ALPHA])
+            msg.valve_beta_mass_flow = float(row[_FLOW_BETA])
+            msg.throttle_alpha_mass_flow = float(row[_THROTTLE_ALPHA])
+            msg.throttle_beta_mass_flow = float(row[_THROTTLE_BETA])
+        else:
+            msg.valve_alpha_mass_flow = msg.valve_beta_mass_flow = math.nan
+            msg.throttle_alpha_mass_flow = msg.throttle_beta_mass_flow = math.nan
+        self.state_pub.publish(msg)
+
+    def publish_event_state(self, event):
+        """The state at an end-stop event, stamped at the event (flows unknown: NaN)."""
+        msg = self._state_msg(event.time, event.state, event.valve_command,
+                              _EVENT_PHASE[event.kind])
+        msg.valve_alpha_mass_flow = msg.valve_beta_mass_flow = math.nan
+        msg.throttle_alpha_mass_flow = msg.throttle_beta_mass_flow = math.nan
+        self.state_pub.publish(msg)
+
+    def publish_report(self, record):
+        """CycleReport of a completed cycle."""
+        figures = cycle_energy_figures(record, self.reference)
+        msg = CycleReport(machine=self.machine.name, unit=self.unit.name,
+                          cycle_index=record.cycle_index, period=record.period,
+                          accounting=self.reference.accounting,
+                          air_mass=figures["air_mass"],
+                          supply_port_mass=record.supply_port_mass,
+                          chamber_alpha_discharge_mass=record.chamber_alpha_discharge_mass,
+                          chamber_beta_discharge_mass=record.chamber_beta_discharge_mass,
+                          specific_energy=self.specific_energy, energy=figures["energy"],
+                          steady_state_energy=figures["steady_state_energy"],
+                          energy_ratio=figures["energy_ratio"],
+                          tau_pbeta=figures["tau_pbeta"], time_ratio=figures["time_ratio"],
+                          forward_motion_time=record.forward_motion_time,
+                          dwell_time=record.dwell_time,
+                          backward_motion_time=record.backward_motion_time,
+                          stop_time=record.stop_time,
+                          max_forward_velocity=record.max_forward_velocity,
+                          residual_beta_pressure=record.residual_beta_pressure)
+        self.clock.to_stamp(record.end_time, msg.header.stamp)
+        self.clock.to_stamp(record.start_time, msg.cycle_start)
+        self.report_pub.publish(msg)
+        self.stats["cycles"] += 1
+
+    def collect_diagnostics(self):
+        stats = self.stats
+        now = self.clock.now() or 0.0
+        lagging = now - self._overrun_time < self.diagnostics_period_s()
+        if lagging:
+            level = "WARN"
+            message = (f"behind real time: lag {stats['last_lag'] * 1e3:.2f} ms, max "
+                       f"{stats['max_lag'] * 1e3:.2f} ms, max tick delay "
+                       f"{stats['max_tick_delay'] * 1e3:.2f} ms, {stats['overruns']} overruns")
+        elif self._supply_alive is False:
+            level = "WARN"
+            message = "supply publisher lost (liveliness): holding the last supply pressure"
+        else:
+            level = "OK"
+            message = f"real time, {stats['overruns']} overruns"
+        values = {
+            "model_time": self.model.time, "lag": stats["last_lag"], "max_lag": stats["max_lag"],
+            "max_tick_delay": stats["max_tick_delay"], "overruns": stats["overruns"],
+            "ticks": stats["ticks"], "lag_limit": self.lag_limit,
+            "lag_p50": _percentile(self._lags, 50), "lag_p99": _percentile(self._lags, 99),
+            "tick_delay_p99": _percentile(self._delays, 99),
+            "cumulative_mass": self._last_draw[1],
+            "cumulative_mass_time": self._last_draw[0],
+            "draw_messages": self._draw_messages, "draw_dropped": self._draw_dropped,
+            "cycles": stats["cycles"], "supply_pressure": float(self.filter.pressure),
+            "supply_messages": self._supply_messages,
+        }
+        return level, message, values
+
+    def finish(self):
+        """Publish the last cumulative mass and diagnostics; wait for their delivery."""
+        self.publish_final_draw()
+        self.draw_pub.wait_for_all_acked(_duration(1.0))
+        self.diagnostics.flush()
+
+
+def _percentile(values, q):
+    return float(np.percentile(np.fromiter(values, float), q)) if values else math.nan
+
+
+def _duration(seconds):
+    from rclpy.duration import Duration
+
+    return Duration(seconds=seconds)
+
+
+def main(argv=None):
+    """Entry point of ``actuator_node``."""
+    return node_main("actuator_node", "Real-time twin of one pneumatic actuation unit of the "
+                     "plant YAML (see docs/interface.md).", PARAMS, ActuatorNode, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,465 @@
+"""What the twin's nodes share: plant-YAML parameters, parameter specs, diagnostics, clocks, main.
+
+Offers:
+
+- ``Param``: one ROS parameter (name, default, description with unit and range, read-only),
+  declared with a ``ParameterDescriptor`` by ``declare_params``; ``params_help`` renders a
+  table of them for ``--help``.
+- ``PLANT_PARAMS``, ``load_plant_selection``: the ``config`` / ``machine`` / ``unit``
+  parameters and the plant section they select (one-line ``ConfigError`` otherwise).
+- ``range_check_callback``: an ``add_on_set_parameters_callback`` that refuses read-only and
+  out-of-range values with a reason.
+- ``Diagnostics``: one ``diagnostic_msgs/DiagnosticStatus`` of a node, published on
+  ``/diagnostics`` at ~1 Hz and at once on a change of level.
+- ``ModelClock``: model time [s] of a node against its ROS clock (wall clock, or ``/clock``
+  with ``use_sim_time``), and conversions to and from message stamps.
+- ``make_executor``: the executor of the twin's processes (EventsExecutor by default).
+- ``NodeStartError``; ``node_main``: the ``main()`` of every node executable (``--help``
+  without touching the graph, one-line errors, SIGINT/SIGTERM handled so a node can publish
+  its last messages).
+
+Stamps are ROS time (nanoseconds since the UNIX epoch on the wall clock); each node's model time
+is seconds since its own origin, the ROS time at which it started.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+
+__all__ = ["Param", "PLANT_PARAMS", "declare_params", "params_help", "load_plant_selection",
+           "range_check_callback", "Diagnostics", "ModelClock", "NodeStartError", "node_main",
+           "split_ros_args", "PlantSelection", "make_executor", "EXECUTOR_ENV"]
+
+
+class NodeStartError(ValueError):
+    """A node cannot start: bad parameters or configuration (one line, no traceback)."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One ROS parameter of a node.
+
+    ``floats`` / ``integers`` give the allowed closed range; ``read_only`` marks a structural
+    value (fixed for the life of the node).
+    """
+
+    name: str
+    default: object
+    description: str
+    floats: tuple | None = None
+    integers: tuple | None = None
+    read_only: bool = True
+
+    def descriptor(self):
+        """The ``rcl_interfaces/ParameterDescriptor``."""
+        from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+        descriptor = ParameterDescriptor(description=self.description,
+                                         read_only=self.read_only)
+        if self.floats is not None:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(self.floats[0]), to_value=float(self.floats[1]), step=0.0)]
+        if self.integers is not None:
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(self.integers[0]), to_value=int(self.integers[1]), step=1)]
+        return descriptor
+
+    def range_text(self):
+        if self.floats is not None:
+            return f"[{self.floats[0]:g}, {self.floats[1]:g}]"
+        if self.integers is not None:
+            return f"[{self.integers[0]}, {self.integers[1]}]"
+        return ""
+
+
+PLANT_PARAMS = (
+    Param("config", "", "plant YAML file [path]; empty: the embedded default plant "
+                        "(config/plant.yaml)"),
+    Param("machine", "", "machine name in the plant; empty: the plant's first machine"),
+)
+
+
+def declare_params(node, params):
+    """Declare ``params`` on ``node``; return ``{name: value}``.
+
+    Raises
+    ------
+    NodeStartError
+        For a value out of range or of the wrong type (the message names the parameter).
+    """
+    from rclpy.exceptions import (InvalidParameterTypeException,
+                                  InvalidParameterValueException, ParameterException)
+
+    values = {}
+    for param in params:
+        try:
+            node.declare_parameter(param.name, param.default, param.descriptor())
+        except InvalidParameterValueException:
+            given = _override_value(node, param.name)
+            raise NodeStartError(f"parameter {param.name} = {given!r}: must be in "
+                                 f"{param.range_text()} ({param.description})") from None
+        except InvalidParameterTypeException:
+            raise NodeStartError(f"parameter {param.name}: must be of type "
+                                 f"{type(param.default).__name__} ({param.description})") \
+                from None
+        except ParameterException as error:
+            raise NodeStartError(f"parameter {param.name}: {error}") from None
+        values[param.name] = node.get_parameter(param.name).value
+    return values
+
+
+def _override_value(node, name):
+    override = getattr(node, "_parameter_overrides", {}).get(name)
+    return override.value if override is not None else "?"
+
+
+def params_help(params):
+    """Text table of ``params`` for ``--help``."""
+    lines = ["ROS parameters (--ros-args -p NAME:=VALUE, or --params-file FILE):"]
+    for param in params:
+        kind = type(param.default).__name__
+        access = "read-only" if param.read_only else "settable at run time"
+        default = param.default if param.default != "" else '""'
+        lines.append(f"  {param.name} ({kind}, default {default}, {access}"
+                     f"{', range ' + param.range_text() if param.range_text() else ''})")
+        lines.append(f"      {param.description}")
+    return "\n".join(lines)
+
+
+def range_check_callback(params, extra_check=None):
+    """An ``on_set_parameters`` callback refusing read-only or out-of-range values with a reason.
+
+    ``extra_check(parameter) -> str | None`` may refuse more (the reason) for a parameter.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+
+    table = {param.name: param for param in params}
+
+    def callback(parameters):
+        for parameter in parameters:
+            spec = table.get(parameter.name)
+            if spec is None:
+                continue
+            value = parameter.value
+            if spec.read_only:
+                return SetParametersResult(successful=False,
+                                           reason=f"{parameter.name} is read-only")
+            bounds = spec.floats or spec.integers
+            if bounds is not None:
+                if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                        or not math.isfinite(value):
+                    return SetParametersResult(successful=False, reason=(
+                        f"{parameter.name} = {value!r}: must be a number in "
+                        f"{spec.range_text()}"))
+                if not bounds[0] <= value <= bounds[1]:
+                    return SetParametersResult(successful=False, reason=(
+                        f"{parameter.name} = {value!r}: must be in {spec.range_text()} "
+                        f"({spec.description})"))
+            if extra_check is not None:
+                reason = extra_check(parameter)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    return callback
+
+
+@dataclass(frozen=True)
+class PlantSelection:
+    """The plant section a node serves."""
+
+    plant: object
+    machine: object
+    unit: object
+    config_path: str
+    config_dir: str
+
+
+def load_plant_selection(config, machine_name="", unit_name=None):
+    """Load the plant and select a machine (and unit).
+
+    Parameters
+    ----------
+    config : str
+        Plant YAML path; empty for the embedded default plant.
+    machine_name : str
+        Machine name; empty for the first machine.
+    unit_name : str, optional
+        Unit name (None: no unit selected; empty: refused, a unit must be named).
+
+    Raises
+    ------
+    ConfigError
+        The loader's problems, or an unknown machine or unit (one line each).
+    """
+    from pathlib import Path
+
+    from pneumo_twin.config import ConfigError, default_config_path, load_plant
+
+    try:
+        path = Path(config) if config else default_config_path()
+    except FileNotFoundError as error:
+        raise ConfigError([str(error)]) from None
+    plant = load_plant(path)
+    machines = {machine.name: machine for machine in plant.machines}
+    if machine_name:
+        if machine_name not in machines:
+            raise ConfigError([f"{path}: no machine named {machine_name!r}; the plant has: "
+                               f"{', '.join(machines)}"])
+        machine = machines[machine_name]
+    else:
+        machine = plant.machines[0]
+    unit = None
+    if unit_name is not None:
+        units = {unit.name: unit for unit in machine.units}
+        if unit_name not in units:
+            what = f"no actuation unit named {unit_name!r}" if unit_name \
+                else "parameter unit is required"
+            raise ConfigError([f"{path}: {what}; machine {machine.name} has: "
+                               f"{', '.join(units)}"])
+        unit = units[unit_name]
+    return PlantSelection(plant, machine, unit, str(path), str(path.resolve().parent))
+
+
+class Diagnostics:
+    """The ``DiagnosticStatus`` of one node on ``/diagnostics``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    name : str
+        Status name, e.g. ``pneumo_twin/machine_1/unit_a/actuator``.
+    hardware_id : str
+        What the status is about (the unit, machine or compressor name).
+    period : float
+        Publishing period [s] (~1 Hz).
+    collect : callable
+        ``collect() -> (level, message, {key: value})`` called before each publication;
+        level is ``"OK"``, ``"WARN"`` or ``"ERROR"``.
+    """
+
+    LEVELS = {"OK": 0, "WARN": 1, "ERROR": 2, "STALE": 3}
+
+    def __init__(self, node, name, hardware_id, period, collect):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from pneumo_twin.nodes.interface import DIAGNOSTICS_QOS, DIAGNOSTICS_TOPIC
+
+        self.node = node
+        self.name = name
+        self.hardware_id = hardware_id
+        self.collect = collect
+        self._array_type = DiagnosticArray
+        self._publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                DIAGNOSTICS_QOS)
+        self._timer = node.create_timer(period, self.publish)
+        self._last_level = None
+
+    def set_period(self, period):
+        """Change the publishing period [s]."""
+        self._timer.cancel()
+        self.node.destroy_timer(self._timer)
+        self._timer = self.node.create_timer(period, self.publish)
+
+    def publish(self):
+        """Publish the current status now."""
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+        level, message, values = self.collect()
+        status = DiagnosticStatus(level=bytes([self.LEVELS[level]]), name=self.name,
+                                  message=message, hardware_id=self.hardware_id,
+                                  values=[KeyValue(key=str(k), value=_text(v))
+                                          for k, v in values.items()])
+        array = self._array_type()
+        array.header.stamp = self.node.get_clock().now().to_msg()
+        array.status = [status]
+        self._publisher.publish(array)
+        self._last_level = level
+
+    def flush(self, timeout=1.0):
+        """Publish the status now and wait up to ``timeout`` [s] for its delivery."""
+        from rclpy.duration import Duration
+
+        self.publish()
+        self._publisher.wait_for_all_acked(Duration(seconds=timeout))
+
+    def publish_if_changed(self):
+        """Publish at once when the level differs from the last published one."""
+        level, _, _ = self.collect()
+        if level != self._last_level:
+            self.publish()
+
+
+def _text(value):
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+class ModelClock:
+    """Model time of a node [s] against its ROS clock.
+
+    The origin is the ROS time of the first valid reading (with ``use_sim_time``, the first
+    ``/clock`` message; until then ``started`` is False): at construction, or with
+    ``start=False`` at the first call of ``now()``.
+    """
+
+    def __init__(self, node, start=True):
+        self.clock = node.get_clock()
+        self.origin_ns = None
+        if start:
+            self.now()
+
+    @property
+    def started(self):
+        return self.origin_ns is not None
+
+    def now_ns(self):
+        """ROS time now [ns]."""
+        return self.clock.now().nanoseconds
+
+    def now(self):
+        """Model time now [s], or None before the clock runs."""
+        ns = self.now_ns()
+        if self.origin_ns is None:
+            if ns <= 0:
+                return None
+            self.origin_ns = ns
+        return (ns - self.origin_ns) * 1e-9
+
+    def to_model(self, stamp):
+        """Model time [s] of a ``builtin_interfaces/Time`` stamp."""
+        ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        return (ns - (self.origin_ns or 0)) * 1e-9
+
+    def to_stamp(self, model_time, msg=None):
+        """``builtin_interfaces/Time`` of a model time [s] (filled into ``msg`` if given)."""
+        from builtin_interfaces.msg import Time
+
+        ns = (self.origin_ns or 0) + int(round(model_time * 1e9))
+        msg = msg if msg is not None else Time()
+        msg.sec, msg.nanosec = divmod(ns, 1_000_000_000)
+        return msg
+
+
+EXECUTOR_ENV = "PNEUMO_TWIN_EXECUTOR"
+
+
+def make_executor(context=None):
+    """The executor of the twin's processes.
+
+    ``rclpy.experimental.EventsExecutor`` (about half the CPU of the SingleThreadedExecutor
+    per actuator node at 100 Hz, measured), unless ``$PNEUMO_TWIN_EXECUTOR`` is ``single``
+    or ``multi`` (Single/MultiThreadedExecutor) or the EventsExecutor is not available.
+    """
+    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+
+    choice = os.environ.get(EXECUTOR_ENV, "events").strip().lower()
+    if choice == "multi":
+        return MultiThreadedExecutor(context=context)
+    if choice != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def split_ros_args(argv):
+    """``(own_args, ros_args)``: the arguments before and from ``--ros-args`` on."""
+    argv = list(argv)
+    if "--ros-args" in argv:
+        index = argv.index("--ros-args")
+        return argv[:index], argv[index:]
+    return argv, []
+
+
+def node_main(prog, description, params, factory, argv=None):
+    """The ``main()`` of a node executable.
+
+    Parameters
+    ----------
+    prog : str
+        Executable name.
+    description : str
+        One paragraph for ``--help``.
+    params : sequence of Param
+        Shown by ``--help``.
+    factory : callable
+        ``factory() -> Node`` (called after ``rclpy.init``); raises ``NodeStartError``,
+        ``ConfigError`` or ``DomainError`` for a node that cannot start.
+    argv : list of str, optional
+        Default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        0 after a clean stop (SIGINT/SIGTERM), 2 when the node refused to start.
+
+    Notes
+    -----
+    Prints ``READY`` on stdout once the node is built. SIGINT and SIGTERM stop the spin loop;
+    a node with ``DRAIN_ON_STOP`` [s] goes on taking messages that long (the last draws of
+    peers stopping at the same time), then its ``finish()`` (if any) publishes its last
+    messages before ``destroy_node()`` and ``try_shutdown()``.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    own, _ = split_ros_args(argv)
+    parser = argparse.ArgumentParser(prog=prog, description=description,
+                                     epilog=params_help(params),
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.parse_args(own)
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    from pneumo_twin.errors import ConfigError, DomainError, SimulationError
+    from pneumo_twin.records import RecordError
+
+    stop = threading.Event()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    try:
+        try:
+            node = factory()
+        except (NodeStartError, ConfigError, DomainError, SimulationError,
+                RecordError) as error:
+            for line in str(error).splitlines() or [type(error).__name__]:
+                print(f"{prog}: error: {line}", file=sys.stderr)
+            return 2
+        executor = make_executor()
+        executor.add_node(node)
+        print("READY", flush=True)
+        try:
+            while not stop.is_set() and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        drain = float(getattr(node, "DRAIN_ON_STOP", 0.0))
+        end = time.monotonic() + drain
+        while time.monotonic() < end and rclpy.ok():
+            executor.spin_once(timeout_sec=0.02)
+        finish = getattr(node, "finish", None)
+        if finish is not None and rclpy.ok():
+            finish()
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
