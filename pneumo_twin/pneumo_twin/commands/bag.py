@@ -150,15 +150,13 @@ def _specific_energy(args):
     from pneumo_twin.commands.common import load_plant_or_exit
     from pneumo_twin.config import default_config_path
     from pneumo_twin.errors import DomainError
-    from pneumo_twin.models.measured import specific_power_curve
+    from pneumo_twin.models.measured import plant_specific_energy
     from pneumo_twin.records import RecordError
 
     plant = load_plant_or_exit(args.config)
     config = Path(args.config) if args.config else default_config_path()
     try:
-        curve = specific_power_curve(plant.compressor, config.parent,
-                                     tank_temperature=plant.ambient.temperature)
-        e_m = float(curve.specific_energy(plant.distribution_pressure))
+        e_m = plant_specific_energy(plant, config.parent)
     except (RecordError, DomainError) as error:
         fail(f"{config}: plant.compressor.specific_power: {error}")
     return e_m, (f"{config}: compressor {plant.compressor.name} at p_d = "

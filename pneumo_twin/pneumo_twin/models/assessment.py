@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pneumo_twin.models.measured import specific_power_curve
+from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.physics.energy import (EnergyProjection, cycle_energy, energy_ratio,
                                         project_energy_for, steady_state_air_mass,
                                         unit_time_ratio)
@@ -96,7 +96,6 @@ class PlantAssessment:
     units: tuple[UnitAssessment, ...]
     specific_energy: float
     distribution_pressure: float
-    specific_power_source: str
 
     def totals(self, machine=None):
         """Sums over the units of ``machine`` (or the plant): per cycle [kg, J], per hour and
@@ -193,11 +192,7 @@ def assess_plant(plant, *, progress=None):
     DomainError, RecordError
         When the compressor's record cannot be analysed or p_d lies outside its range.
     """
-    curve = specific_power_curve(plant.compressor,
-                                 tank_temperature=plant.compressor.specific_power.tank_temperature,
-                                 window=plant.compressor.specific_power.window,
-                                 degree=plant.compressor.specific_power.fit_degree)
-    specific_energy = float(curve.specific_energy(plant.distribution_pressure))
+    specific_energy = plant_specific_energy(plant)
     pairs = plant.units()
     assessments = []
     for index, (machine, unit) in enumerate(pairs):
@@ -208,5 +203,4 @@ def assess_plant(plant, *, progress=None):
         progress(len(pairs), len(pairs), "done")
     return PlantAssessment(plant=plant.name, units=tuple(assessments),
                            specific_energy=specific_energy,
-                           distribution_pressure=plant.distribution_pressure,
-                           specific_power_source=str(getattr(curve, "source", "")))
+                           distribution_pressure=plant.distribution_pressure)

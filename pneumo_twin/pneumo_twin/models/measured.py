@@ -41,7 +41,8 @@ from pneumo_twin.physics.energy import cycle_energy
 from pneumo_twin.records import RecordError, read_flow_record, read_tank_filling_record
 
 __all__ = ["CycleMeasurement", "rising_edges", "marker_boundaries", "cumulative_mass",
-           "cycle_masses", "measure_cycles", "measure_record", "specific_power_curve"]
+           "cycle_masses", "measure_cycles", "measure_record", "specific_power_curve",
+           "plant_specific_energy"]
 
 
 @dataclass(frozen=True)
@@ -282,7 +283,7 @@ def measure_record(path, *, threshold=None):
 
 
 def specific_power_curve(compressor, config_dir=None, *, tank_temperature=None,
-                         window=DEFAULT_WINDOW, degree=DEFAULT_DEGREE):
+                         window=None, degree=None):
     """The specific power curve of a ``Compressor`` parameter set.
 
     Parameters
@@ -292,13 +293,14 @@ def specific_power_curve(compressor, config_dir=None, *, tank_temperature=None,
         ``inlet_temperature`` [K].
     config_dir : str or os.PathLike, optional
         Folder of the configuration file, against which a relative ``record`` path is
-        resolved (default: the working directory).
+        resolved (default: the working directory; the plant loader already resolves it).
     tank_temperature : float, optional
-        Tank air temperature T_a [K] of the record (Eq. 27); default the inlet temperature.
+        Tank air temperature T_a [K] of the record (Eq. 27); default the source's
+        ``tank_temperature``, else the inlet temperature.
     window : float, optional
-        Regression window [s] of the tank-filling analysis.
+        Regression window [s] of the tank-filling analysis; default the source's ``window``.
     degree : int, optional
-        Polynomial degree of the fit.
+        Polynomial degree of the fit; default the source's ``fit_degree``.
 
     Returns
     -------
@@ -322,9 +324,34 @@ def specific_power_curve(compressor, config_dir=None, *, tank_temperature=None,
     if not path.is_absolute() and config_dir is not None:
         path = Path(config_dir) / path
     record = read_tank_filling_record(path)
+    tank_volume = _first_given(source.tank_volume, record.metadata_float("tank_volume_m3"))
+    if tank_volume is None:
+        raise DomainError("compressor.specific_power.tank_volume", None,
+                          f"> 0 m^3: give it, or a '# tank_volume_m3: ...' line in {path}")
     analysis = analyse_tank_filling(
-        record["time"], record["tank_pressure"], record["electric_power"], source.tank_volume,
+        record["time"], record["tank_pressure"], record["electric_power"], tank_volume,
         inlet_pressure=compressor.inlet_pressure, inlet_temperature=compressor.inlet_temperature,
-        tank_temperature=tank_temperature, window=window)
-    return SpecificPowerCurve.fit(analysis, degree=degree,
+        tank_temperature=_first_given(tank_temperature, source.tank_temperature),
+        window=_first_given(window, source.window, DEFAULT_WINDOW))
+    return SpecificPowerCurve.fit(analysis,
+                                  degree=_first_given(degree, source.fit_degree, DEFAULT_DEGREE),
                                   source=f"the tank-filling record {path}")
+
+
+def plant_specific_energy(plant, config_dir=None):
+    """e_m = P_spec / rho_1 of the plant's compressor at p_d (paper Eq. 30) [J/kg].
+
+    The compressor's operating point is the plant distribution pressure; every setting of the
+    specific power (record, window, fit degree, tank temperature) comes from the plant.
+
+    Raises
+    ------
+    RecordError, DomainError
+        As :func:`specific_power_curve`, and for p_d outside the record's pressure range.
+    """
+    curve = specific_power_curve(plant.compressor, config_dir)
+    return float(curve.specific_energy(plant.distribution_pressure))
+
+
+def _first_given(*values):
+    return next((value for value in values if value is not None), None)

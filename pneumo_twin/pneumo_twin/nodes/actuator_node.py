@@ -46,7 +46,7 @@ from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
 from pneumo_twin.models.machine import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
                                         CycleTracker, SupplyFilter, cycle_energy_figures,
                                         energy_reference, initial_supply_state, resolve_unit)
-from pneumo_twin.models.measured import specific_power_curve
+from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.common import (PLANT_PARAMS, Diagnostics, ModelClock, Param,
                                       declare_params, load_plant_selection, node_main,
@@ -116,8 +116,7 @@ class ActuatorNode(Node):
         self.plant, self.machine, raw_unit = (selection.plant, selection.machine,
                                               selection.unit)
         self.unit = resolve_unit(self.machine, raw_unit, self.plant.ambient)
-        curve = specific_power_curve(self.plant.compressor, selection.config_dir)
-        self.specific_energy = float(curve.specific_energy(self.plant.distribution_pressure))
+        self.specific_energy = plant_specific_energy(self.plant, selection.config_dir)
         self.reference = energy_reference(self.plant, self.machine, self.unit,
                                           self.specific_energy)
         self.period = 1.0 / values["rate"]

@@ -65,12 +65,9 @@ HEAT_CASES = (("A", 3, 3, 1), ("B", 1, 1, 1), ("C", 2, 3, 1))
 
 def specific_energy_of(plant):
     """e_m = P_spec / rho_1 of the plant's compressor at p_d, paper Eq. 30 [J/kg]."""
-    from pneumo_twin.models.measured import specific_power_curve
+    from pneumo_twin.models.measured import plant_specific_energy
 
-    source = plant.compressor.specific_power
-    curve = specific_power_curve(plant.compressor, tank_temperature=source.tank_temperature,
-                                 window=source.window, degree=source.fit_degree)
-    return float(curve.specific_energy(plant.distribution_pressure))
+    return plant_specific_energy(plant)
 
 
 def paper_specs(plant, cycles, *, trace_interval=TRACE_INTERVAL, heat_mode=None,
