@@ -69,6 +69,9 @@ SUBCOMMANDS: list[Subcommand] = [
     Subcommand("sweep", "the paper's case studies: 81 periodic work cycles, tables and figures",
                run="pneumo_twin.commands.sweep:run",
                add_arguments="pneumo_twin.commands.sweep:add_arguments"),
+    Subcommand("extended", "the paper's extended model (Section 4.2) against DTVA: E_c, E_ss, "
+               "overestimation, grid study", run="pneumo_twin.commands.extended:run",
+               add_arguments="pneumo_twin.commands.extended:add_arguments"),
     Subcommand("pspec", "compressor specific power P_spec(p) from a tank-filling record",
                run="pneumo_twin.commands.pspec:run",
                add_arguments="pneumo_twin.commands.pspec:add_arguments"),
