@@ -23,8 +23,10 @@ string ACCOUNTING_CHAMBER_BETA="chamber_beta_discharge"
 string accounting             # which of the masses below is air_mass
 float64 air_mass              # m_c [kg] per the accounting
 float64 supply_port_mass      # [kg] net mass drawn at section E during the cycle
-float64 chamber_alpha_discharge_mass  # [kg] mass leaving chamber alpha during the cycle
-float64 chamber_beta_discharge_mass   # [kg] mass leaving chamber beta during the cycle
+float64 chamber_alpha_discharge_mass  # [kg] mass leaving chamber alpha while it discharges:
+                                      # from the backward switch to the end of the cycle
+float64 chamber_beta_discharge_mass   # [kg] mass leaving chamber beta while it discharges:
+                                      # from the forward switch to the backward switch
 
 float64 specific_energy       # e_m = P_spec / rho_1 [J/kg] at the compressor's operating point
 float64 energy                # E_c = e_m m_c [J]

@@ -273,12 +273,20 @@ class CycleTracker:
             v_p = backward.velocity_range[1]
         else:
             v_p = nan
+        # Each chamber discharges while its side is at the exhaust: beta from the forward to
+        # the backward switch, alpha from the backward switch to the end of the cycle.
+        if backward is not None:
+            beta_discharge = backward.totals.since(start_totals).chamber_outflow_mass_beta
+            alpha_discharge = totals.since(backward.totals).chamber_outflow_mass_alpha
+        else:
+            beta_discharge = change.chamber_outflow_mass_beta
+            alpha_discharge = nan
         self.cycle_index += 1
         return CycleRecord(
             unit=self.unit_name, cycle_index=self.cycle_index, start_time=float(start_time),
             end_time=float(time), supply_port_mass=change.supply_mass,
-            chamber_alpha_discharge_mass=change.chamber_outflow_mass_alpha,
-            chamber_beta_discharge_mass=change.chamber_outflow_mass_beta,
+            chamber_alpha_discharge_mass=float(alpha_discharge),
+            chamber_beta_discharge_mass=float(beta_discharge),
             exhausted_mass=change.exhausted_mass, forward_motion_time=float(forward_time),
             dwell_time=float(dwell), backward_motion_time=float(backward_time),
             stop_time=float(stop), max_forward_velocity=float(v_p),

@@ -189,6 +189,9 @@ class CycleResult:
     totals : AirTotals
         Per-cycle changes: supply-port mass per side, exhausted mass per side, throttle and
         chamber-outflow masses, heat, work, stored-mass changes.
+    discharge_totals : AirTotals
+        The same changes from the forward switch to the backward switch (forward motion and
+        dwell: chamber beta discharging).
     cycles : int
         Cycles simulated, the periodic one included.
     state_change, mass_change : float
@@ -214,6 +217,7 @@ class CycleResult:
     residual_chamber_pressure_beta: float
     residual_chamber_pressure_alpha: float
     totals: AirTotals = field(repr=False)
+    discharge_totals: AirTotals = field(repr=False)
     cycles: int
     state_change: float
     mass_change: float
@@ -247,9 +251,12 @@ class CycleResult:
 
     @property
     def chamber_beta_discharged_mass(self):
-        """Mass that left chamber beta through its throttle orifice during the cycle, i.e.
-        between the forward switch and the next one [kg] (the paper's discharged mass)."""
-        return self.totals.chamber_outflow_mass_beta
+        """Mass that left chamber beta through its throttle orifice while it discharged, from
+        the forward switch to the backward switch [kg] (the paper's discharged mass).
+
+        Outflow later in the cycle (chamber beta pushing air back to a rippling supply while
+        it refills) is not discharged to the ambient and does not count."""
+        return self.discharge_totals.chamber_outflow_mass_beta
 
     @property
     def conservation_residual(self):
@@ -481,6 +488,7 @@ def _cycle_result(unit, blocks, events, start, end, totals, cycles, state_change
         stop_time=end.time - rear.time, max_forward_velocity=front.velocity_range[1],
         max_backward_velocity=-rear.velocity_range[0],
         residual_chamber_pressure_beta=float(backward.state[7]),
-        residual_chamber_pressure_alpha=float(end.state[1]), totals=totals, cycles=cycles,
+        residual_chamber_pressure_alpha=float(end.state[1]), totals=totals,
+        discharge_totals=backward.totals.since(start.totals), cycles=cycles,
         state_change=state_change, mass_change=mass_change, supply_pressure=supply_pressure,
         supply_temperature=supply_temperature, unit=unit)
