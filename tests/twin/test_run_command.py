@@ -1,4 +1,5 @@
-"""``pneumo-twin run`` (the main job) in one process: live table, report.json and plots."""
+"""``pneumo-twin run`` (the main job) in one process: live table, report.json, plots and the
+bag (recording is on by default)."""
 from __future__ import annotations
 
 import json
@@ -13,10 +14,11 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 def test_run_prints_the_table_and_writes_the_report(tmp_path, ros_env):
     out = tmp_path / "run"
     result = subprocess.run([sys.executable, "-m", "pneumo_twin.commands.run", "--cycles", "1",
-                             "--out", str(out), "--record"], env=ros_env, capture_output=True,
+                             "--out", str(out)], env=ros_env, capture_output=True,
                             text=True, timeout=100, stdin=subprocess.DEVNULL)
     assert result.returncode == 0, result.stderr
-    assert "recording is not available yet" in result.stderr
+    assert f"bag: {(out / 'bag').resolve()}: " in result.stderr
+    assert "every message the nodes published" in result.stderr, result.stderr
     rows = [line.split() for line in result.stdout.splitlines()]
     for unit in ("unit_a", "unit_b", "unit_c"):
         assert any(row[:2] == [f"machine_1/{unit}", "1"] for row in rows), result.stdout
@@ -31,3 +33,8 @@ def test_run_prints_the_table_and_writes_the_report(tmp_path, ros_env):
         assert name in data["plots"]
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not list(out.glob("*.tmp"))
+    bag = data["bag"]
+    assert bag["path"] == str((out / "bag").resolve()) and bag["closed"], bag
+    assert (out / "bag" / "metadata.yaml").is_file() and list((out / "bag").glob("*.mcap"))
+    assert bag["message_counts"] == bag["published_counts"] and bag["not_recorded"] == {}
+    assert bag["message_counts"]["/machine_1/unit_a/cycle_report"] == 1

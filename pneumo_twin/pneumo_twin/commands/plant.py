@@ -3,7 +3,8 @@
 Usage::
 
     pneumo-twin plant [CONFIG] [--processes | --single-process] [--cycles N | --duration S]
-                      [--report DIR] [--set TARGET:NAME=VALUE ...] [--record] [--quiet]
+                      [--report DIR] [--set TARGET:NAME=VALUE ...]
+                      [--record [--record-dir DIR]] [--quiet]
 
 Per machine: one ``distribution_node``, one ``actuator_node`` per unit and one
 ``cycle_controller``; one ``compressor_node`` for the plant; and, in this process, a monitor
@@ -25,11 +26,22 @@ DIR``: report.json and PNG plots) is written atomically: a temporary file rename
 ``actuators``, ``distribution``, ``compressor`` or ``controller``; VALUE is parsed as YAML
 (``3``, ``0.05``, ``true``, ``text``).
 
-Offers: add_arguments, run, PlantRunner, NodeSpec, plant_specs, Monitor, write_report.
+Recording (``--record``; on by default in ``pneumo-twin run``): the ``recorder`` node, in its
+own process in both modes (so it takes no time from the twin's executor), writes a rosbag2
+MCAP bag of every twin topic and ``/diagnostics`` into ``--record-dir`` (default
+``<report>/bag``, else ``pneumo_bag_<date-time>``). It starts first, each node waits until it
+has matched its publishers before publishing, and it stops after the last node
+(:class:`PlantRecording`), so the bag holds every message the nodes published: report.json
+compares its counts per topic with the ``published:<topic>`` counts of the nodes' last
+diagnostics.
+
+Offers: add_arguments, run, PlantRunner, NodeSpec, plant_specs, Monitor, write_report,
+PlantRecording, twin_topics.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -45,14 +57,16 @@ from pathlib import Path
 from pneumo_twin.commands.common import add_config_argument, fail, load_plant_or_exit
 
 __all__ = ["add_arguments", "run", "PlantRunner", "NodeSpec", "plant_specs", "Monitor",
-           "write_report", "add_plant_arguments", "main", "execute", "PlantError"]
+           "write_report", "add_plant_arguments", "main", "execute", "PlantError",
+           "PlantRecording", "twin_topics", "published_totals"]
 
 SINGLE_PROCESS_DISTRIBUTION_RATE = 250.0  # [Hz], see PlantRunner
 STOP_TIMEOUT = 5.0   # [s] for the children to exit after SIGINT, then SIGKILL
 REALTIME_NICE = -10  # CPU priority of the actuator processes, when permitted
-RECORDING_UNAVAILABLE = ("recording is not available yet: the MCAP recorder "
-                         "(pneumo_twin/bag/, nodes/recorder.py) is being written; "
-                         "running without it")
+RECORDER_NODE = "plant_recorder"
+RECORDER_START_TIMEOUT = 30.0  # [s] for the recorder process to build its node (imports)
+RECORDER_STOP_TIMEOUT = 15.0   # [s] for it to close the bag after SIGINT, then SIGKILL
+RECORDER_DISCOVERY_PERIOD = 0.1  # [s] its graph polling period
 
 
 @dataclass
@@ -293,6 +307,174 @@ def _seconds(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+# --- recording --------------------------------------------------------------------------------
+
+def twin_topics(plant):
+    """Every topic of the plant's twin (``nodes.interface``).
+
+    Returns
+    -------
+    list of (str, type, rclpy.qos.QoSProfile)
+        Topic name, message class and the QoS its publishers offer.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from pneumo_msgs.msg import (ActuatorState, CompressorState, CycleReport,
+                                 DistributionState, MachineEnergy, PlantEnergy, SupplyDraw,
+                                 SupplyPressure, ValveCommand)
+    from pneumo_twin.nodes import interface as i
+
+    topics = []
+    for machine in plant.machines:
+        m = machine.name
+        for unit in machine.units:
+            u = unit.name
+            topics += [(i.valve_command_topic(m, u), ValveCommand, i.COMMAND_QOS),
+                       (i.state_topic(m, u), ActuatorState, i.STATE_QOS),
+                       (i.supply_draw_topic(m, u), SupplyDraw, i.DRAW_QOS),
+                       (i.supply_topic(m, u), SupplyPressure, i.SUPPLY_QOS),
+                       (i.cycle_report_topic(m, u), CycleReport, i.REPORT_QOS)]
+        topics += [(i.distribution_topic(m), DistributionState, i.STATE_QOS),
+                   (i.machine_energy_topic(m), MachineEnergy, i.REPORT_QOS)]
+    topics += [(i.PLANT_ENERGY_TOPIC, PlantEnergy, i.REPORT_QOS),
+               (i.COMPRESSOR_TOPIC, CompressorState, i.STATE_QOS),
+               (i.DIAGNOSTICS_TOPIC, DiagnosticArray, i.DIAGNOSTICS_QOS)]
+    return topics
+
+
+class PlantRecording:
+    """The recorder of a plant run: the installed ``recorder`` node in a process of its own.
+
+    :meth:`start` starts it before the twin's nodes; each node then waits, before its first
+    message, until the recorder has matched its publishers
+    (:func:`pneumo_twin.nodes.common.wait_for_recorder`: ``$PNEUMO_TWIN_RECORDER`` for the
+    node processes, :meth:`PlantRunner.start` in one process), so that no first message of a
+    volatile topic is lost to discovery. :meth:`stop` (after the last node) sends SIGINT: the
+    recorder takes what DDS still holds, closes the bag (summary, footer) and writes
+    ``metadata.yaml``.
+
+    Parameters
+    ----------
+    bag_dir : path
+        Bag directory to create (must not exist, or be empty).
+    log_path : path
+        The recorder's output.
+    """
+
+    node_name = RECORDER_NODE
+
+    def __init__(self, bag_dir, log_path):
+        self.bag_dir = Path(bag_dir).resolve()
+        self.log_path = Path(log_path)
+        self.process = None
+        self.metadata = None
+        self.error = None          # one line when the bag is not whole
+        self._exit_reported = False
+
+    def start(self, stopping=None):
+        """Start the recorder process and wait until its node runs.
+
+        Raises
+        ------
+        PlantError
+            When it exits or does not start within ``RECORDER_START_TIMEOUT``.
+        """
+        from ament_index_python.packages import get_package_prefix
+
+        exe = Path(get_package_prefix("pneumo_twin")) / "lib" / "pneumo_twin" / "recorder"
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        args = [str(exe), "--ros-args", "-r", f"__node:={self.node_name}",
+                "-p", f"output:={self.bag_dir}",
+                "-p", f"discovery_period_s:={RECORDER_DISCOVERY_PERIOD!r}"]
+        with open(self.log_path, "w") as log:
+            self.process = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=log,
+                                            stderr=subprocess.STDOUT,
+                                            preexec_fn=_child_setup(0),
+                                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+        deadline = time.monotonic() + RECORDER_START_TIMEOUT
+        while "recording to " not in self._log():
+            code = self.process.poll()
+            if code is not None:
+                raise PlantError(f"recorder exited with status {code}: "
+                                 f"{_tail(self.log_path) or 'no output'}")
+            if stopping is not None and stopping.is_set():
+                raise PlantError("stopped while the recorder was starting")
+            if time.monotonic() > deadline:
+                raise PlantError(f"recorder did not start within {RECORDER_START_TIMEOUT:g} s "
+                                 f"(see {self.log_path})")
+            time.sleep(0.02)
+
+    def _log(self):
+        try:
+            return self.log_path.read_text(errors="replace")
+        except OSError:
+            return ""
+
+    def check(self):
+        """One line the first time the recorder is found exited before :meth:`stop`."""
+        if self.process is None or self._exit_reported or self.process.poll() is None:
+            return None
+        self._exit_reported = True
+        return (f"recorder exited with status {self.process.returncode} during the run "
+                f"({_tail(self.log_path) or 'no output'}); the plant runs on unrecorded; "
+                f"`pneumo-twin bag recover {self.bag_dir}` reads what it wrote")
+
+    def stop(self):
+        """SIGINT, wait for the bag to be closed (SIGKILL after ``RECORDER_STOP_TIMEOUT``),
+        read its ``metadata.yaml``; idempotent."""
+        from pneumo_twin.bag.metadata import MetadataError, read_metadata
+
+        if self.process is None or self.metadata is not None or self.error is not None:
+            return
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout=RECORDER_STOP_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        try:
+            self.metadata = read_metadata(self.bag_dir)
+        except (OSError, MetadataError) as error:
+            self.error = (f"{self.bag_dir}: not closed (recorder status "
+                          f"{self.process.returncode}: {error}); `pneumo-twin bag recover "
+                          f"{self.bag_dir}` reads what it wrote")
+
+    def summary(self, published):
+        """The report's ``bag`` entry: path, counts per topic recorded and published.
+
+        Parameters
+        ----------
+        published : dict of str to int
+            Messages the nodes published per topic (:func:`published_totals`).
+        """
+        recorded = ({t.name: t.message_count for t in self.metadata.topics}
+                    if self.metadata is not None else {})
+        short = {name: {"published": count, "recorded": recorded.get(name, 0)}
+                 for name, count in sorted(published.items())
+                 if recorded.get(name, 0) < count}
+        return {"path": str(self.bag_dir), "closed": self.metadata is not None,
+                "error": self.error,
+                "message_count": self.metadata.message_count if self.metadata else None,
+                "duration_s": self.metadata.duration * 1e-9 if self.metadata else None,
+                "message_counts": dict(sorted(recorded.items())),
+                "published_counts": dict(sorted(published.items())),
+                "not_recorded": short}
+
+
+def published_totals(monitor):
+    """Messages published per topic by the plant's nodes: the sum of the ``published:<topic>``
+    values of each node's last diagnostics status."""
+    from pneumo_twin.nodes.common import PUBLISHED_PREFIX
+
+    totals = {}
+    for entry in monitor.diagnostics.values():
+        for key, value in entry.get("values", {}).items():
+            if key.startswith(PUBLISHED_PREFIX):
+                topic = key[len(PUBLISHED_PREFIX):]
+                totals[topic] = totals.get(topic, 0) + (_int(value) or 0)
+    return totals
+
+
 # --- running the plant ----------------------------------------------------------------------
 
 class PlantRunner:
@@ -312,11 +494,13 @@ class PlantRunner:
     print_table : bool
     supply_model, grid_spacing : optional
         Distribution overrides.
+    record_dir : path, optional
+        Record the run into this bag directory (:class:`PlantRecording`).
     """
 
     def __init__(self, plant, config_path, *, processes=False, cycles=None, duration=None,
                  settings=(), print_table=True, supply_model=None, grid_spacing=None,
-                 log_dir=None, out=sys.stdout):
+                 log_dir=None, out=sys.stdout, record_dir=None):
         if not processes:
             # one GIL: shorter distribution ticks keep the actuators' ticks on time
             settings = [("distribution", "rate", SINGLE_PROCESS_DISTRIBUTION_RATE)] \
@@ -337,6 +521,8 @@ class PlantRunner:
         self.started_wall = None
         self.cycling_since = None
         self.log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix="pneumo-plant-"))
+        self.recording = (PlantRecording(record_dir, self.log_dir / "recorder.log")
+                          if record_dir else None)
         self.cpu_seconds = {}
         self.cpu_wall = None
         self.context = self.executor = None
@@ -352,6 +538,8 @@ class PlantRunner:
     def _start_processes(self):
         from ament_index_python.packages import get_package_prefix
 
+        from pneumo_twin.nodes.common import RECORDER_ENV
+
         lib = Path(get_package_prefix("pneumo_twin")) / "lib" / "pneumo_twin"
         self.log_dir.mkdir(parents=True, exist_ok=True)
         for spec in self.specs:
@@ -360,9 +548,12 @@ class PlantRunner:
                 args += ["-p", f"{name}:={_ros_value(value)}"]
             log = open(self.log_dir / f"{spec.name}.log", "w")
             nice = REALTIME_NICE if spec.kind == "actuator" else 0
+            env = dict(os.environ, PYTHONUNBUFFERED="1")
+            if self.recording is not None:   # each node waits for it before publishing
+                env[RECORDER_ENV] = self.recording.node_name
             child = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=log,
                                      stderr=subprocess.STDOUT, preexec_fn=_child_setup(nice),
-                                     env=dict(os.environ, PYTHONUNBUFFERED="1"))
+                                     env=env)
             log.close()
             self.children.append((spec, child))
 
@@ -431,6 +622,12 @@ class PlantRunner:
         self.started_wall = time.time()
         self.monitor.create(self.context)
         self.executor.add_node(self.monitor.node)
+        if self.recording is not None:
+            try:
+                self.recording.start(self._stop)
+            except PlantError:
+                self.stop()
+                raise
         if self.processes:
             self._start_processes()
         else:
@@ -440,8 +637,24 @@ class PlantRunner:
                     RecordError) as error:
                 self.stop()
                 raise PlantError(str(error).splitlines()[0]) from None
+            if self.recording is not None:
+                self._wait_for_recorder()
             for node in self.nodes:
                 self.executor.add_node(node)
+
+    def _wait_for_recorder(self):
+        """Hold the (not yet spun) nodes until the recorder matched their publishers."""
+        from pneumo_twin.nodes.common import RECORDER_WAIT_TIMEOUT, wait_for_recorder
+
+        deadline = time.monotonic() + RECORDER_WAIT_TIMEOUT
+        missing = []
+        for node in self.nodes:
+            missing += wait_for_recorder(node, self.recording.node_name,
+                                         max(0.0, deadline - time.monotonic()), self._stop)
+        if missing and not self._stop.is_set():
+            print(f"pneumo-twin: warning: the recorder has not subscribed within "
+                  f"{RECORDER_WAIT_TIMEOUT:g} s to {', '.join(sorted(set(missing)))}; "
+                  "publishing unrecorded", file=sys.stderr)
 
     def spin_once(self, timeout=0.05):
         """Process what is ready and check the stop conditions."""
@@ -463,11 +676,19 @@ class PlantRunner:
             self._stop_processes()
         else:
             self.cpu_wall = time.time() - self.started_wall
+            # finish(timeout=0): the consumers are in this process and have the last messages
+            # at once. A subscriber in another process (the recorder, an HMI) acknowledges up
+            # to seconds late; waiting for it, node after node, would stop the draws for longer
+            # than their liveliness lease (1 s), and the consumers would report the units
+            # lost. It gets the last messages all the same: the writers live on (the spins).
             for kinds in (("controller", "actuator"), ("distribution", "compressor")):
                 for spec, node in zip(self.specs, self.nodes):
                     finish = getattr(node, "finish", None)
                     if spec.kind in kinds and finish is not None and context.ok():
-                        finish()
+                        finish(timeout=0.0)
+                        # as a stopped process: nothing after its last draw and diagnostics
+                        for timer in node.timers:
+                            timer.cancel()
                 if context.ok():
                     self.spin_for(0.2)
         if context.ok():
@@ -480,6 +701,8 @@ class PlantRunner:
         self.monitor.node = None
         self.executor.shutdown(timeout_sec=1.0)
         context.try_shutdown()
+        if self.recording is not None:    # after the last node: the bag holds all they sent
+            self.recording.stop()
 
     def run(self):
         """Run until a stop condition (or SIGINT/SIGTERM); return the monitor."""
@@ -503,6 +726,10 @@ class PlantRunner:
 
     def _check(self):
         monitor = self.monitor
+        if self.recording is not None:
+            problem = self.recording.check()
+            if problem:
+                print(f"pneumo-twin: error: {problem}", file=sys.stderr)
         if self.processes:
             for spec, child in self.children:
                 code = child.poll()
@@ -594,6 +821,8 @@ def report_data(runner):
                             for key, (times, pressures) in monitor.supply.items()},
         "held_supply_pressure": {key: {"time_s": times, "pressure_Pa": pressures}
                                  for key, (times, pressures) in monitor.held_supply.items()},
+        "bag": (runner.recording.summary(published_totals(monitor))
+                if runner.recording is not None else None),
     })
 
 
@@ -690,8 +919,9 @@ def _write_plots(data, directory):
 
 # --- the command ----------------------------------------------------------------------------
 
-def add_plant_arguments(parser, default_duration=None):
-    """Options shared by ``plant`` and ``run``."""
+def add_plant_arguments(parser, default_duration=None, default_record=False):
+    """Options shared by ``plant`` and ``run`` (``default_record``: recording on unless
+    ``--no-record``)."""
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--processes", action="store_true",
                       help="one process per node (the installed executables)")
@@ -710,8 +940,13 @@ def add_plant_arguments(parser, default_duration=None):
                         help="override every machine's supply model")
     parser.add_argument("--grid-spacing", type=float, metavar="M",
                         help="supply pipe cell width [m] (extended supply)")
-    parser.add_argument("--record", action="store_true",
-                        help="record the run to an MCAP bag (not available yet)")
+    parser.add_argument("--record", action=argparse.BooleanOptionalAction, default=None,
+                        help="record every twin topic and /diagnostics into a rosbag2 MCAP "
+                             "bag (default: " + ("on" if default_record else "off") + ")")
+    parser.add_argument("--record-dir", metavar="DIR",
+                        help="bag directory to create (implies --record; default "
+                             "<report folder>/bag, else pneumo_bag_<date-time>)")
+    parser.set_defaults(record_by_default=default_record)
     parser.add_argument("--quiet", action="store_true", help="no live table")
 
 
@@ -736,21 +971,35 @@ def parse_settings(items):
     return settings
 
 
-def record_hook(record):
-    """The MCAP recording hook: recording is not available yet; says so and returns None."""
-    if record:
-        print(f"pneumo-twin: {RECORDING_UNAVAILABLE}", file=sys.stderr)
-    return None
+def record_dir_of(args, report_dir):
+    """The bag directory of a run (None: not recorded); exits on a bad one."""
+    record = args.record
+    if record is None:
+        record = bool(getattr(args, "record_by_default", False) or args.record_dir)
+    if not record:
+        if args.record_dir:
+            fail(f"--record-dir {args.record_dir}: recording is off (--no-record)")
+        return None
+    if args.record_dir:
+        path = Path(args.record_dir)
+    elif report_dir:
+        path = Path(report_dir) / "bag"
+    else:
+        path = Path(time.strftime("pneumo_bag_%Y_%m_%d-%H_%M_%S"))
+    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        fail(f"--record-dir {path}: exists and is not an empty directory")
+    return path
 
 
-def start_runner(args, config_path, plant, log_dir=None):
+def start_runner(args, config_path, plant, log_dir=None, record_dir=None):
     """A ``PlantRunner`` from parsed arguments (exits with a one-line error on bad ones)."""
     try:
         settings = parse_settings(args.set)
         runner = PlantRunner(plant, config_path, processes=args.processes, cycles=args.cycles,
                              duration=args.duration, settings=settings,
                              print_table=not args.quiet, supply_model=args.supply_model,
-                             grid_spacing=args.grid_spacing, log_dir=log_dir)
+                             grid_spacing=args.grid_spacing, log_dir=log_dir,
+                             record_dir=record_dir)
     except ValueError as error:
         fail(error)
     return runner
@@ -766,18 +1015,40 @@ def execute(args, config_path, report_dir):
         fail(f"--cycles {args.cycles}: must be >= 1")
     if args.duration is not None and not args.duration > 0:
         fail(f"--duration {args.duration}: must be > 0")
-    record_hook(args.record)
+    record_dir = record_dir_of(args, report_dir)
     runner = start_runner(args, str(Path(path).resolve()), plant,
-                          log_dir=Path(report_dir) / "logs" if report_dir else None)
+                          log_dir=Path(report_dir) / "logs" if report_dir else None,
+                          record_dir=record_dir)
+    if record_dir is not None:
+        print(f"recording to {runner.recording.bag_dir}", file=sys.stderr)
     try:
         runner.run()
     except PlantError as error:
         fail(error)
+    if runner.recording is not None:
+        _print_bag(runner)
     if report_dir:
         path = write_report(runner, report_dir)
         print(f"report: {path}", file=sys.stderr)
     failed = runner.stop_reason and runner.stop_reason.startswith("node ")
     return 1 if failed else 0
+
+
+def _print_bag(runner):
+    """One line on the bag: messages and topics, and what the nodes published unrecorded."""
+    bag = runner.recording.summary(published_totals(runner.monitor))
+    if not bag["closed"]:
+        print(f"pneumo-twin: error: bag {bag['error']}", file=sys.stderr)
+        return
+    line = (f"bag: {bag['path']}: {bag['message_count']} messages on "
+            f"{len(bag['message_counts'])} topics")
+    if bag["not_recorded"]:
+        line += "; published but not recorded: " + ", ".join(
+            f"{name} {c['published'] - c['recorded']} of {c['published']}"
+            for name, c in bag["not_recorded"].items())
+    else:
+        line += ", every message the nodes published"
+    print(line, file=sys.stderr)
 
 
 def run(args):

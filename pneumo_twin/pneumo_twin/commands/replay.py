@@ -63,17 +63,39 @@ def parse_remaps(items):
     return remaps
 
 
+def _lease_ns(profile):
+    """The recorded liveliness lease [ns] of a profile, None when infinite or unknown."""
+    from pneumo_twin.bag.metadata import INFINITE_NS
+
+    lease = profile.get("liveliness_lease_duration")
+    try:
+        ns = int(lease["sec"]) * 1_000_000_000 + int(lease["nsec"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    return ns if 0 < ns < INFINITE_NS else None
+
+
 def _qos(profiles, depth=1000):
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    """The replay publisher's QoS: reliable and transient-local when every recorded publisher
+    was, and the shortest recorded liveliness lease (a subscriber that requests a lease, like
+    the twin's draw and supply subscriptions, refuses a publisher offering none)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                           ReliabilityPolicy)
 
     profiles = [p for p in profiles if isinstance(p, dict)]
     reliable = all(p.get("reliability") in ("reliable", 1) for p in profiles)
     latched = bool(profiles) and all(p.get("durability") in ("transient_local", 1)
                                      for p in profiles)
-    return QoSProfile(
+    qos = QoSProfile(
         history=HistoryPolicy.KEEP_LAST, depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    leases = [ns for ns in map(_lease_ns, profiles) if ns is not None]
+    if leases:
+        qos.liveliness = LivelinessPolicy.AUTOMATIC
+        qos.liveliness_lease_duration = Duration(nanoseconds=min(leases))
+    return qos
 
 
 def _check(args):

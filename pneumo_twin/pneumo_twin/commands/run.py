@@ -6,10 +6,10 @@ node with ``--processes``, for ``--duration`` seconds of cycling (default 20) or
 cycles of every unit; prints a live table of the per-actuator and per-machine energy of every
 cycle as it completes, and writes ``out/run-<timestamp>/`` (under ``$PNEUMO_TWIN_ROOT`` when
 set, else the working directory; ``--out DIR`` to choose): report.json,
-energy_per_cycle.png and supply_pressure.png, each written atomically.
-
-``--record`` is the hook of the MCAP recording: for now it says recording is not available
-yet (``pneumo_twin/bag/`` and ``nodes/recorder.py`` are being written).
+energy_per_cycle.png and supply_pressure.png, each written atomically, and ``bag/``: a rosbag2
+MCAP recording of every twin topic and ``/diagnostics`` (``--no-record`` to run without it;
+``--record-dir DIR`` to put it elsewhere). report.json names the bag and its message count
+per topic, next to what the nodes published.
 
 Offers: add_arguments, run, DEFAULT_DURATION.
 """
@@ -30,7 +30,7 @@ DEFAULT_DURATION = 20.0
 
 def add_arguments(parser):
     add_config_argument(parser)
-    add_plant_arguments(parser, default_duration=DEFAULT_DURATION)
+    add_plant_arguments(parser, default_duration=DEFAULT_DURATION, default_record=True)
     parser.add_argument("--out", metavar="DIR",
                         help="report folder (default out/run-<timestamp>/)")
 

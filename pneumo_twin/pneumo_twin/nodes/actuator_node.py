@@ -48,9 +48,9 @@ from pneumo_twin.models.machine import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPL
                                         energy_reference, initial_supply_state, resolve_unit)
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (PLANT_PARAMS, Diagnostics, ModelClock, Param,
-                                      declare_params, load_plant_selection, node_main,
-                                      range_check_callback)
+from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
+                                      ModelClock, Param, declare_params, load_plant_selection,
+                                      node_main, range_check_callback)
 
 __all__ = ["ActuatorNode", "PARAMS", "main"]
 
@@ -162,15 +162,16 @@ class ActuatorNode(Node):
         self._delays = deque(maxlen=LAG_HISTORY)
 
         machine, unit = self.machine.name, self.unit.name
+        counted = {"publisher_class": CountingPublisher}  # published:<topic> in diagnostics
         self.state_pub = self.create_publisher(ActuatorState,
                                                interface.state_topic(machine, unit),
-                                               interface.STATE_QOS)
+                                               interface.STATE_QOS, **counted)
         self.draw_pub = self.create_publisher(SupplyDraw,
                                               interface.supply_draw_topic(machine, unit),
-                                              interface.DRAW_QOS)
+                                              interface.DRAW_QOS, **counted)
         self.report_pub = self.create_publisher(CycleReport,
                                                 interface.cycle_report_topic(machine, unit),
-                                                interface.REPORT_QOS)
+                                                interface.REPORT_QOS, **counted)
         self.command_sub = self.create_subscription(
             ValveCommand, interface.valve_command_topic(machine, unit), self.on_command,
             interface.COMMAND_QOS)
@@ -445,11 +446,13 @@ class ActuatorNode(Node):
         }
         return level, message, values
 
-    def finish(self):
-        """Publish the last cumulative mass and diagnostics; wait for their delivery."""
+    def finish(self, timeout=1.0):
+        """Publish the last cumulative mass and diagnostics; wait up to ``timeout`` [s] each
+        for their delivery (0: no wait)."""
         self.publish_final_draw()
-        self.draw_pub.wait_for_all_acked(_duration(1.0))
-        self.diagnostics.flush()
+        if timeout > 0:
+            self.draw_pub.wait_for_all_acked(_duration(timeout))
+        self.diagnostics.flush(timeout)
 
 
 def _percentile(values, q):

@@ -10,7 +10,13 @@ Offers:
 - ``range_check_callback``: an ``add_on_set_parameters_callback`` that refuses read-only and
   out-of-range values with a reason.
 - ``Diagnostics``: one ``diagnostic_msgs/DiagnosticStatus`` of a node, published on
-  ``/diagnostics`` at ~1 Hz and at once on a change of level.
+  ``/diagnostics`` at ~1 Hz and at once on a change of level; its values end with the
+  ``published:<topic>`` counts of the node's ``CountingPublisher`` s.
+- ``CountingPublisher``: an rclpy publisher that counts what it publishes
+  (``create_publisher(..., publisher_class=CountingPublisher)``), so that a recording can be
+  checked against what the nodes sent; ``published_counts`` gathers a node's counts;
+  ``wait_for_recorder`` holds a node until a recorder has matched its publishers (``node_main``
+  does so when ``$PNEUMO_TWIN_RECORDER`` names one).
 - ``ModelClock``: model time [s] of a node against its ROS clock (wall clock, or ``/clock``
   with ``use_sim_time``), and conversions to and from message stamps.
 - ``make_executor``: the executor of the twin's processes (EventsExecutor by default).
@@ -33,9 +39,13 @@ import threading
 import time
 from dataclasses import dataclass
 
+from rclpy.publisher import Publisher
+
 __all__ = ["Param", "PLANT_PARAMS", "declare_params", "params_help", "load_plant_selection",
            "range_check_callback", "Diagnostics", "ModelClock", "NodeStartError", "node_main",
-           "split_ros_args", "PlantSelection", "make_executor", "EXECUTOR_ENV"]
+           "split_ros_args", "PlantSelection", "make_executor", "EXECUTOR_ENV",
+           "CountingPublisher", "published_counts", "PUBLISHED_PREFIX", "wait_for_recorder",
+           "RECORDER_ENV", "RECORDER_WAIT_TIMEOUT"]
 
 
 class NodeStartError(ValueError):
@@ -228,6 +238,76 @@ def load_plant_selection(config, machine_name="", unit_name=None):
     return PlantSelection(plant, machine, unit, str(path), str(path.resolve().parent))
 
 
+PUBLISHED_PREFIX = "published:"
+"""Key prefix of the diagnostics values ``published:<topic>``: messages the node published on
+``<topic>`` so far, the status carrying it included for ``/diagnostics``."""
+
+
+class CountingPublisher(Publisher):
+    """An rclpy publisher that counts the messages it publishes (``published``).
+
+    Pass it as ``node.create_publisher(..., publisher_class=CountingPublisher)``; everything
+    else is the rclpy ``Publisher``.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.published = 0
+
+    def publish(self, msg):
+        super().publish(msg)
+        self.published += 1
+
+
+def published_counts(node, pending=None):
+    """``{"published:<topic>": count}`` over the ``CountingPublisher`` s of ``node``.
+
+    ``pending``: a publisher about to publish one more message, counted with it.
+    """
+    counts = {}
+    for publisher in node.publishers:
+        if isinstance(publisher, CountingPublisher):
+            key = PUBLISHED_PREFIX + publisher.topic_name
+            counts[key] = counts.get(key, 0) + publisher.published + (publisher is pending)
+    return counts
+
+
+RECORDER_ENV = "PNEUMO_TWIN_RECORDER"
+"""Environment variable naming the recorder node a node waits for before it publishes
+(``node_main``); set by ``pneumo-twin plant --record`` for its node processes."""
+RECORDER_WAIT_TIMEOUT = 10.0
+"""Longest wait for the recorder's subscriptions [s] (DDS discovery); then the node goes on."""
+
+
+def wait_for_recorder(node, recorder, timeout=RECORDER_WAIT_TIMEOUT, stop=None):
+    """Wait until the recorder node ``recorder`` matched every ``CountingPublisher`` of ``node``.
+
+    A volatile topic's messages published before a subscriber matched are not delivered to
+    it; a node that waits for this before its first message is recorded whole. The recorder
+    (``nodes/recorder.py``) subscribes from its node ``<recorder>_tap`` once it sees the topic.
+
+    Returns
+    -------
+    list of str
+        The topics still not matched after ``timeout`` [s] (or when ``stop`` is set); empty
+        when all are.
+    """
+    tap = f"{recorder}_tap"
+    publishers = [p for p in node.publishers if isinstance(p, CountingPublisher)]
+    deadline = time.monotonic() + timeout
+
+    def matched(publisher):
+        subscribers = node.get_subscriptions_info_by_topic(publisher.topic_name)
+        return (any(info.node_name == tap for info in subscribers)
+                and publisher.get_subscription_count() >= len(subscribers))
+
+    while True:
+        missing = sorted({p.topic_name for p in publishers if not matched(p)})
+        if not missing or time.monotonic() > deadline or (stop is not None and stop.is_set()):
+            return missing
+        time.sleep(0.01)
+
+
 class Diagnostics:
     """The ``DiagnosticStatus`` of one node on ``/diagnostics``.
 
@@ -242,7 +322,8 @@ class Diagnostics:
         Publishing period [s] (~1 Hz).
     collect : callable
         ``collect() -> (level, message, {key: value})`` called before each publication;
-        level is ``"OK"``, ``"WARN"`` or ``"ERROR"``.
+        level is ``"OK"``, ``"WARN"`` or ``"ERROR"``. The published values are followed by
+        the node's ``published:<topic>`` counts (:func:`published_counts`).
     """
 
     LEVELS = {"OK": 0, "WARN": 1, "ERROR": 2, "STALE": 3}
@@ -258,7 +339,8 @@ class Diagnostics:
         self.collect = collect
         self._array_type = DiagnosticArray
         self._publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
-                                                DIAGNOSTICS_QOS)
+                                                DIAGNOSTICS_QOS,
+                                                publisher_class=CountingPublisher)
         self._timer = node.create_timer(period, self.publish)
         self._last_level = None
 
@@ -273,6 +355,7 @@ class Diagnostics:
         from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
         level, message, values = self.collect()
+        values = {**values, **published_counts(self.node, pending=self._publisher)}
         status = DiagnosticStatus(level=bytes([self.LEVELS[level]]), name=self.name,
                                   message=message, hardware_id=self.hardware_id,
                                   values=[KeyValue(key=str(k), value=_text(v))
@@ -284,11 +367,12 @@ class Diagnostics:
         self._last_level = level
 
     def flush(self, timeout=1.0):
-        """Publish the status now and wait up to ``timeout`` [s] for its delivery."""
+        """Publish the status now and wait up to ``timeout`` [s] for its delivery (0: no wait)."""
         from rclpy.duration import Duration
 
         self.publish()
-        self._publisher.wait_for_all_acked(Duration(seconds=timeout))
+        if timeout > 0:
+            self._publisher.wait_for_all_acked(Duration(seconds=timeout))
 
     def publish_if_changed(self):
         """Publish at once when the level differs from the last published one."""
@@ -407,6 +491,9 @@ def node_main(prog, description, params, factory, argv=None):
 
     Notes
     -----
+    With ``$PNEUMO_TWIN_RECORDER`` set, first waits (at most ``RECORDER_WAIT_TIMEOUT``) until
+    that recorder matched the node's publishers (``wait_for_recorder``), so that the recording
+    holds every message of the node.
     Prints ``READY`` on stdout once the node is built. SIGINT and SIGTERM stop the spin loop;
     a node with ``DRAIN_ON_STOP`` [s] goes on taking messages that long (the last draws of
     peers stopping at the same time), then its ``finish()`` (if any) publishes its last
@@ -441,6 +528,13 @@ def node_main(prog, description, params, factory, argv=None):
             return 2
         executor = make_executor()
         executor.add_node(node)
+        recorder = os.environ.get(RECORDER_ENV, "")
+        if recorder:
+            missing = wait_for_recorder(node, recorder, stop=stop)
+            if missing and not stop.is_set():
+                print(f"{prog}: warning: recorder {recorder} has not subscribed within "
+                      f"{RECORDER_WAIT_TIMEOUT:g} s to {', '.join(missing)}; publishing "
+                      "unrecorded", file=sys.stderr, flush=True)
         print("READY", flush=True)
         try:
             while not stop.is_set() and rclpy.ok():

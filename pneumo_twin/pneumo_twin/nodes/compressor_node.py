@@ -35,8 +35,9 @@ from pneumo_msgs.msg import (CompressorState, CycleReport, MachineEnergy, PlantE
                              SupplyDraw)
 from pneumo_twin.models.measured import specific_power_curve
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (Diagnostics, ModelClock, Param, declare_params,
-                                      load_plant_selection, node_main, range_check_callback)
+from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, Param,
+                                      declare_params, load_plant_selection, node_main,
+                                      range_check_callback)
 from pneumo_twin.physics.compressor import inlet_density
 from pneumo_twin.physics.energy import JOULES_PER_KWH
 
@@ -108,13 +109,14 @@ class CompressorNode(Node):
                 lambda msg, key=key: self.on_report(key, msg), interface.REPORT_QOS))
         for name in self.machine_units:
             self.machine_cycles[name] = {"index": 0, "closed_ns": None}
+        counted = {"publisher_class": CountingPublisher}  # published:<topic> in diagnostics
         self.machine_pubs = {name: self.create_publisher(
-            MachineEnergy, interface.machine_energy_topic(name), interface.REPORT_QOS)
+            MachineEnergy, interface.machine_energy_topic(name), interface.REPORT_QOS, **counted)
             for name in self.machine_units}
         self.plant_pub = self.create_publisher(PlantEnergy, interface.PLANT_ENERGY_TOPIC,
-                                               interface.REPORT_QOS)
+                                               interface.REPORT_QOS, **counted)
         self.state_pub = self.create_publisher(CompressorState, interface.COMPRESSOR_TOPIC,
-                                               interface.STATE_QOS)
+                                               interface.STATE_QOS, **counted)
         self.diagnostics = Diagnostics(self, "pneumo_twin/plant/compressor", compressor.name,
                                        values["diagnostics_period"], self.collect_diagnostics)
         self.add_on_set_parameters_callback(range_check_callback(PARAMS))
@@ -147,6 +149,9 @@ class CompressorNode(Node):
         unit = self.units[key]
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         unit.messages += 1
+        if unit.alive is None:
+            unit.alive = True   # a message proves the publisher alive, even if the first
+                                # liveliness event was missed
         if stamp < unit.stamp_ns:
             return
         unit.stamp_ns = stamp
@@ -268,10 +273,11 @@ class CompressorNode(Node):
             values[f"{u.machine}/{u.name}.reports"] = u.reports
         return level, message, values
 
-    def finish(self):
-        """Publish the last state and diagnostics (after the actuators' last draws)."""
+    def finish(self, timeout=1.0):
+        """Publish the last state and diagnostics (after the actuators' last draws); wait up
+        to ``timeout`` [s] for the diagnostics' delivery."""
         self.on_timer()
-        self.diagnostics.flush()
+        self.diagnostics.flush(timeout)
 
 
 def _ns(stamp):

@@ -25,9 +25,9 @@ from rclpy.node import Node
 
 from pneumo_msgs.msg import ActuatorState, ValveCommand
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (PLANT_PARAMS, Diagnostics, ModelClock, NodeStartError,
-                                      Param, declare_params, load_plant_selection, node_main,
-                                      range_check_callback)
+from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
+                                      ModelClock, NodeStartError, Param, declare_params,
+                                      load_plant_selection, node_main, range_check_callback)
 
 __all__ = ["CycleController", "PARAMS", "main"]
 
@@ -87,7 +87,8 @@ class CycleController(Node):
         for unit in chosen:
             publisher = self.create_publisher(ValveCommand,
                                               interface.valve_command_topic(name, unit.name),
-                                              interface.COMMAND_QOS)
+                                              interface.COMMAND_QOS,
+                                              publisher_class=CountingPublisher)
             self.units[unit.name] = _Unit(unit, publisher)
         self.state_subs = [self.create_subscription(
             ActuatorState, interface.state_topic(name, unit_name),
@@ -177,6 +178,11 @@ class CycleController(Node):
         values = {f"{u.name}.cycle": u.cycle_index for u in self.units.values()}
         values.update({f"{u.name}.phase": u.phase for u in self.units.values()})
         return level, message, values
+
+    def finish(self, timeout=1.0):
+        """Publish the last diagnostics (its published counts final); wait up to ``timeout``
+        [s] for its delivery."""
+        self.diagnostics.flush(timeout)
 
 
 def main(argv=None):

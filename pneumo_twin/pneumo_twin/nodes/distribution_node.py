@@ -38,10 +38,12 @@ from pneumo_twin.errors import DomainError
 from pneumo_twin.models.machine import (DEFAULT_COUPLING_INTERVAL, DEFAULT_GRID_SPACING,
                                         supply_time_step)
 from pneumo_twin.models.supply_network import build_supply
+from pneumo_twin.physics.constants import (ISO6358_REFERENCE_DENSITY,
+                                           ISO6358_REFERENCE_TEMPERATURE)
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (PLANT_PARAMS, Diagnostics, ModelClock, NodeStartError,
-                                      Param, declare_params, load_plant_selection, node_main,
-                                      range_check_callback)
+from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
+                                      ModelClock, NodeStartError, Param, declare_params,
+                                      load_plant_selection, node_main, range_check_callback)
 
 __all__ = ["DistributionNode", "PARAMS", "main"]
 
@@ -116,6 +118,12 @@ class _UnitDraw:
         return values
 
 
+def choked_mass_flow(sonic_conductance, upstream_pressure, upstream_temperature):
+    """Choked ISO 6358 mass flow C rho0 p_up sqrt(T0 / T_up) (Eq. 10 with Phi = 1) [kg/s]."""
+    return (sonic_conductance * ISO6358_REFERENCE_DENSITY * upstream_pressure
+            * math.sqrt(ISO6358_REFERENCE_TEMPERATURE / upstream_temperature))
+
+
 class DistributionNode(Node):
     """A machine's supply in real time (see the module docstring)."""
 
@@ -163,6 +171,13 @@ class DistributionNode(Node):
         self.lag_limit = float(values["lag_limit"])
         self.names = tuple(unit.name for unit in machine.units)
         self.draws = {name: _UnitDraw(name) for name in self.names}
+        # No unit can draw (or push back) more than its directional valve's choked flow at
+        # the distribution pressure (Eq. 10 with Phi = 1): the bound keeps a catch-up of
+        # late or lost draws physical, so it cannot break the network's CFL limit.
+        self.max_flow = np.array([choked_mass_flow(unit.directional_valve.sonic_conductance,
+                                                   self.plant.distribution_pressure,
+                                                   machine.supply_temperature)
+                                  for unit in machine.units])
         self.clock = ModelClock(self, start=False)   # origin at the first tick
         self.network_time = 0.0         # [s] model time of the network
         self._blocks = 0
@@ -179,13 +194,14 @@ class DistributionNode(Node):
         self._overrun_time = -math.inf
 
         name = machine.name
+        counted = {"publisher_class": CountingPublisher}  # published:<topic> in diagnostics
         self.supply_pubs = [self.create_publisher(SupplyPressure,
                                                   interface.supply_topic(name, unit),
-                                                  interface.SUPPLY_QOS)
+                                                  interface.SUPPLY_QOS, **counted)
                             for unit in self.names]
         self.state_pub = self.create_publisher(DistributionState,
                                                interface.distribution_topic(name),
-                                               interface.STATE_QOS)
+                                               interface.STATE_QOS, **counted)
         self.draw_subs = []
         for index, unit in enumerate(self.names):
             callbacks = SubscriptionEventCallbacks(
@@ -224,6 +240,9 @@ class DistributionNode(Node):
         draw = self.draws[unit]
         draw.add(times, msg.cumulative_mass)
         draw.messages += 1
+        if draw.alive is None:
+            draw.alive = True   # a message proves the publisher alive, even if the first
+                                # liveliness event was missed
 
     def on_liveliness(self, unit, info):
         draw = self.draws[unit]
@@ -262,6 +281,7 @@ class DistributionNode(Node):
                 self.get_logger().error(f"supply network: {error}")
             self._error = str(error)
             self.diagnostics.publish_if_changed()
+            self.publish_held_supply()
         self.publish_supply(blocks)
         if now >= self._state_due:
             self.publish_state()
@@ -288,6 +308,7 @@ class DistributionNode(Node):
             target = self.draws[name].target(grid, self.extrapolation_limit)
             per_block = np.diff(target) / h
             per_block += (target[0] - delivered[index]) / max(self.correction_time, blocks * h)
+            per_block = np.clip(per_block, -self.max_flow[index], self.max_flow[index])
             flows.append(np.repeat(per_block, self.steps_per_sample))
         inflow_before = (self._last_block.regulator_inflow_mass if self._last_block is not None
                          else 0.0)
@@ -319,6 +340,17 @@ class DistributionNode(Node):
             self.clock.to_stamp(self.network_time, msg.header.stamp)
             msg.pressure = pressure[j].tolist()
             msg.temperature = temperature[j].tolist()
+            publisher.publish(msg)
+
+    def publish_held_supply(self):
+        """SupplyPressure of every unit at the last good network state (after a network
+        error), so that the units go on with the pressure they last had."""
+        for j, publisher in enumerate(self.supply_pubs):
+            msg = SupplyPressure(machine=self.machine.name, unit=self.names[j],
+                                 sample_period=0.0)
+            self.clock.to_stamp(self.network_time, msg.header.stamp)
+            msg.pressure = [float(self._pressure[j])]
+            msg.temperature = [float(self._temperature[j])]
             publisher.publish(msg)
 
     def publish_state(self):
@@ -378,10 +410,11 @@ class DistributionNode(Node):
             values["mass_balance_error"] = float(block.mass_balance_error)
         return level, message, values
 
-    def finish(self):
-        """Publish the last state and diagnostics (after the actuators' last draws)."""
+    def finish(self, timeout=1.0):
+        """Publish the last state and diagnostics (after the actuators' last draws); wait up
+        to ``timeout`` [s] for the diagnostics' delivery."""
         self.publish_state()
-        self.diagnostics.flush()
+        self.diagnostics.flush(timeout)
 
 
 def main(argv=None):
