@@ -74,7 +74,6 @@ import math
 import multiprocessing
 import os
 import re
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,7 +88,7 @@ from pneumo_twin.models.paper_cases import LOAD_CASES, CaseCycle, case_cycles, c
 from pneumo_twin.models.parameters import Plant
 from pneumo_twin.physics.energy import ACCOUNTINGS
 from pneumo_twin.studies.runner import DEFAULT_CACHE_DIR as SWEEP_CACHE_DIR
-from pneumo_twin.studies.runner import run_specs
+from pneumo_twin.studies.runner import read_cache_entry, run_specs, write_cache_entry
 
 __all__ = [
     "EXTENDED_CASES", "PAPER_GRID_SPACING", "GRID_STUDY_SPACINGS", "FILTER_STUDY_TIMES",
@@ -580,35 +579,6 @@ def _key(spec):
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _read_cache(path):
-    try:
-        with open(path, encoding="utf-8") as handle:
-            document = json.load(handle)
-    except (OSError, ValueError):
-        return None
-    if not isinstance(document, dict) or document.get("code_version") != extended_code_version():
-        return None
-    return document.get("result")
-
-
-def _write_cache(path, key, spec, result):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps({"key": key, "code_version": extended_code_version(),
-                       "spec": spec.canonical(), "result": result},
-                      separators=(",", ":"), default=str)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        try:
-            os.unlink(temporary)
-        except OSError:
-            pass
-        raise
-
-
 def _worker(spec, key, cache_path):
     try:
         result = simulate_extended(spec)
@@ -616,7 +586,9 @@ def _worker(spec, key, cache_path):
         return {"label": spec.label, "error": f"{type(error).__name__}: {error}"}
     result = json.loads(json.dumps(result))     # cached and fresh results alike
     if cache_path is not None:
-        _write_cache(Path(cache_path), key, spec, result)
+        write_cache_entry(Path(cache_path), key, spec,
+                          json.dumps(result, separators=(",", ":"), default=str),
+                          extended_code_version())
     return result
 
 
@@ -659,7 +631,8 @@ def run_extended(specs, *, cache_dir=DEFAULT_CACHE_DIR, use_cache=True, workers=
     cache = None if cache_dir is None else Path(cache_dir)
     done, todo = {}, []
     for key, spec in distinct.items():
-        cached = _read_cache(cache / f"{key}.json") if (cache and use_cache) else None
+        cached = (read_cache_entry(cache / f"{key}.json", extended_code_version())
+                  if (cache and use_cache) else None)
         if cached is not None:
             done[key] = dict(cached, cached=True)
         else:

@@ -257,7 +257,7 @@ def _worker(spec, key=None, cache_path=None):
         return json.dumps({"unit": spec.unit.name, "error": f"{type(error).__name__}: {error}"})
     text = json.dumps(result, separators=(",", ":"))
     if cache_path is not None:
-        _write_cache(Path(cache_path), key, spec, text)
+        write_cache_entry(Path(cache_path), key, spec, text, code_version())
     return text
 
 
@@ -291,22 +291,24 @@ def _estimated_cost(spec):
             + cycle.stop_time)
 
 
-def _read_cache(path):
+def read_cache_entry(path, version):
+    """The cached result at ``path``, or None if absent, unreadable or of another ``version``."""
     try:
         with open(path, encoding="utf-8") as handle:
             record = json.load(handle)
     except (OSError, ValueError):
         return None
-    if not isinstance(record, dict) or record.get("code_version") != code_version():
+    if not isinstance(record, dict) or record.get("code_version") != version:
         return None
     return record.get("result")
 
 
-def _write_cache(path, key, spec, result_text):
-    """Write the cache entry of ``key`` atomically (temporary file, then rename)."""
+def write_cache_entry(path, key, spec, result_text, version):
+    """Write the cache entry of ``key`` (``result_text`` already JSON) atomically
+    (temporary file, then rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    head = json.dumps({"key": key, "code_version": code_version(), "spec": spec.canonical()},
-                      separators=(",", ":"))
+    head = json.dumps({"key": key, "code_version": version, "spec": spec.canonical()},
+                      separators=(",", ":"), default=str)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
     try:
         with os.fdopen(handle, "w", encoding="utf-8") as stream:
@@ -376,8 +378,8 @@ def run_specs(specs, *, cache_dir=DEFAULT_CACHE_DIR, use_cache=True, workers=Non
     cache = None if cache_dir is None else Path(cache_dir)
     done, todo = {}, []
     for key, spec in distinct.items():
-        cached = _read_cache(cache / f"{key}.json") if (cache is not None and use_cache) \
-            else None
+        cached = (read_cache_entry(cache / f"{key}.json", code_version())
+                  if (cache is not None and use_cache) else None)
         if cached is not None:
             done[key] = cached
         else:
