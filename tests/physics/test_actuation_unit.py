@@ -22,8 +22,11 @@ def _kernel_rhs_in_paper_variables(model, paper, command, supply, supply_tempera
     kernel.conservative_state(paper, model.parameters, state)
     mode = np.array([contact], dtype=np.int64)
     rates = np.empty(kernel.N_STATE)
-    assert kernel.unit_rhs(state, model.parameters, np.array([command, supply, supply_temperature]),
-                           mode, model.windows, rates, np.empty(4))
+    inputs = np.zeros(kernel.N_INPUTS)  # the kernel does not bounds-check: every slot is read
+    inputs[[kernel.I_VALVE_COMMAND, kernel.I_SUPPLY_PRESSURE, kernel.I_SUPPLY_TEMPERATURE]] = (
+        command, supply, supply_temperature)
+    assert kernel.unit_rhs(state, model.parameters, inputs, mode, model.windows, rates,
+                           np.empty(4))
     velocity = 0.0 if contact else paper[5]
     area_alpha, area_beta = model.unit.cylinder.area_alpha, model.unit.cylinder.area_beta
     volumes = {0: model.unit.cylinder.dead_volume_alpha + area_alpha * paper[4],
