@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
 from dataclasses import dataclass
 from typing import Callable, Sequence, Union
@@ -115,6 +117,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(_resolve(args._run)(args) or 0)
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # The reader of the output went away (``pneumo-twin bag info BAG | head``): stop
+        # quietly, as coreutils do, and keep the interpreter's final flush from failing again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

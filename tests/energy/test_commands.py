@@ -2,6 +2,8 @@
 
 import argparse
 import json
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -186,3 +188,15 @@ def test_subcommand_lines_work_through_the_cli(monkeypatch, tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         cli.main(["pspec", str(RECORD), "--at", "2e6"])
     assert info.value.code == 2
+
+
+def test_a_closed_output_pipe_ends_the_command_quietly():
+    read_end, write_end = os.pipe()
+    os.close(read_end)          # as `pneumo-twin pspec RECORD | head -0`
+    try:
+        result = subprocess.run([sys.executable, "-m", "pneumo_twin.cli", "pspec", str(RECORD)],
+                                stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write_end)
+    assert "Traceback" not in result.stderr and result.stderr == ""
+    assert result.returncode == 128 + signal.SIGPIPE
