@@ -168,6 +168,13 @@ def test_bag_holds_every_published_message_in_order(recorded):
     for key, values in stamps.items():
         assert all(a <= b for a, b in zip(values, values[1:])), f"header stamps of {key}"
 
+    # The extended supply's pressures along the flow path are all filled in.
+    states = [m for topic, _, _, _, m in recorded.rows if topic == f"/{MACHINE}/distribution"]
+    assert states
+    for m in states:
+        assert m.model == m.MODEL_EXTENDED
+        assert 1e5 < m.vessel_pressure < m.regulator_pressure * 1.05 < m.inlet_pressure * 1.05
+
     # Same content through both readers: the cycle reports are the live ones.
     live = recorded.runner.monitor.reports
     ros_reports = {(m.unit, m.cycle_index): m.air_mass for t, _, _, m in ros_rows

@@ -50,6 +50,17 @@ def test_a_draw_lowers_the_inlet_pressure_of_its_unit_first(machine):
     assert abs(drop_b) < 0.01 * drop_a
 
 
+def test_pressure_falls_along_the_flow_path_under_a_steady_draw(machine):
+    supply = _network(machine)
+    supply.advance(1.0, [0.01, 0.0])
+    regulator_pressure, _ = supply.regulator_outlet_state()
+    vessel_pressure, _, _ = supply.vessel_state()
+    inlet_pressure, _ = supply.valve_inlet_state([0.01, 0.0])
+    assert DISTRIBUTION_PRESSURE > regulator_pressure > vessel_pressure > inlet_pressure[0]
+    # the regulator's proportional band (2e4 Pa) bounds its droop below the set point
+    assert SET_PRESSURE - 2.0e4 < regulator_pressure < SET_PRESSURE
+
+
 def test_ideal_supply_has_the_same_interface(machine):
     ideal = IdealSupply.from_machine(machine)
     block = ideal.advance(0.01, {"unit_a": 0.01})

@@ -262,6 +262,11 @@ class SupplyNetwork:
         """``(pressure [Pa], temperature [K], mass [kg])`` of the vessel."""
         return self.network.volume_state("vessel")
 
+    def regulator_outlet_state(self):
+        """``(pressure [Pa], temperature [K])`` at the regulator outlet (section C_n, the inlet
+        pipe's regulator end face)."""
+        return self.network.end_face_state("inlet_pipe", "left")
+
     def advance(self, duration, unit_mass_flows):
         """Advance the network by ``duration`` under the units' draws.
 

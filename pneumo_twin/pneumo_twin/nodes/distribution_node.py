@@ -359,11 +359,12 @@ class DistributionNode(Node):
         extended = self.machine.supply_model == "extended"
         msg.model = DistributionState.MODEL_EXTENDED if extended else DistributionState.MODEL_IDEAL
         msg.inlet_pressure = float(self.plant.distribution_pressure) if extended else math.nan
-        msg.regulator_pressure = math.nan
         if extended:
+            msg.regulator_pressure = float(self.supply.regulator_outlet_state()[0])
             p, t, _ = self.supply.vessel_state()
             msg.vessel_pressure, msg.vessel_temperature = float(p), float(t)
         else:
+            msg.regulator_pressure = math.nan
             msg.vessel_pressure = msg.vessel_temperature = math.nan
         block = self._last_block
         msg.inlet_mass_flow = float(self._inflow_rate)
