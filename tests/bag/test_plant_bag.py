@@ -172,7 +172,7 @@ def test_bag_holds_every_published_message_in_order(recorded):
     states = [m for topic, _, _, _, m in recorded.rows if topic == f"/{MACHINE}/distribution"]
     assert states
     for m in states:
-        assert m.model == m.MODEL_EXTENDED
+        assert m.model == 1   # MODEL_EXTENDED (the bag reader's dynamic types carry no constants)
         assert 1e5 < m.vessel_pressure < m.regulator_pressure * 1.05 < m.inlet_pressure * 1.05
 
     # Same content through both readers: the cycle reports are the live ones.
