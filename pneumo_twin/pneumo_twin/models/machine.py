@@ -86,9 +86,10 @@ DEFAULT_SUPPLY_FILTER_TIME = 0.1
 """Time constant of the valve-inlet pressure filter between supply and units [s] (see the
 module notes)."""
 
-DEFAULT_GRID_SPACING = 0.02
-"""Cell width of the supply pipes in the twin [m]: twice the paper's 10 mm, which does not run
-in real time on two cores (see ``docs/interface.md``, grid study)."""
+DEFAULT_GRID_SPACING = 0.04
+"""Cell width of the supply pipes in the twin [m]: four times the paper's 10 mm, which does not
+run in real time on two cores; per-cycle masses within 0.02 % of 5 mm (``docs/extended.md``,
+grid study)."""
 
 
 MAX_WAVE_SPEED = 560.0
