@@ -19,5 +19,5 @@ float64 cumulative_mass       # [kg] since start, summed over every actuation un
 float64 cumulative_energy     # [J] since start
 float64 cumulative_energy_kwh # [kWh] since start
 
-string[] stale_units          # units whose draw stopped arriving (liveliness lost); their mass
-                              # so far is kept in the totals
+string[] stale_units          # units whose draw stopped arriving (liveliness lost, or the unit
+                              # stopped); their mass so far is kept in the totals

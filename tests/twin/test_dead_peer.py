@@ -58,15 +58,24 @@ def test_overrun_reported_and_bad_parameter_refused(tmp_path):
         runner.stop()
 
 
+def _wait_until_both_count_unit_a(runner):
+    """Until the compressor and the distribution have both received unit_a's draw (each
+    matches the actuator on its own; the distribution can be seconds later on a busy
+    machine, and a peer it never matched cannot be lost to it)."""
+    monitor = runner.monitor
+    spin_until(runner, lambda: float(diag_values(monitor, COMPRESSOR).get(
+        "machine_1/unit_a.cumulative_mass", 0.0)) > 0.0
+        and int(diag_values(monitor, DISTRIBUTION).get("unit_a.messages", 0)) > 0, 20.0,
+        "the compressor and the distribution to count unit_a's draw")
+
+
 def test_killed_actuator_is_reported_and_the_others_are_served(tmp_path):
     from pneumo_twin.nodes.interface import LIVELINESS_LEASE_S
 
     plant, runner = start_plant(tmp_path)
     try:
         monitor = runner.monitor
-        spin_until(runner, lambda: float(diag_values(monitor, COMPRESSOR).get(
-            "machine_1/unit_a.cumulative_mass", 0.0)) > 0.0, 10.0,
-            "the compressor to count unit_a's draw")
+        _wait_until_both_count_unit_a(runner)
         spec, victim = next((spec, child) for spec, child in runner.children
                             if spec.unit == "unit_a")
         runner.expected_exits = {spec.name}
@@ -94,5 +103,36 @@ def test_killed_actuator_is_reported_and_the_others_are_served(tmp_path):
         assert len(monitor.supply["machine_1/unit_b"][0]) > supply_before + 20
         distribution = diag_values(monitor, DISTRIBUTION)
         assert distribution["unit_a.alive"] == "False" and distribution["unit_b.alive"] == "True"
+    finally:
+        runner.stop()
+
+
+def test_stopped_actuator_is_told_from_a_lost_one(tmp_path):
+    """SIGINT (a clean stop) deletes the draw writer: not a lost peer, no ERROR, mass kept."""
+    import signal
+
+    from pneumo_twin.nodes.interface import LIVELINESS_LEASE_S
+
+    plant, runner = start_plant(tmp_path)
+    try:
+        monitor = runner.monitor
+        _wait_until_both_count_unit_a(runner)
+        spec, victim = next((spec, child) for spec, child in runner.children
+                            if spec.unit == "unit_a")
+        runner.expected_exits = {spec.name}
+        stopped = time.monotonic()
+        victim.send_signal(signal.SIGINT)
+        assert victim.wait(timeout=10) == 0
+        spin_until(runner, lambda: diag_values(monitor, COMPRESSOR).get("ended_units")
+                   == "machine_1/unit_a"
+                   and diag_values(monitor, DISTRIBUTION).get("ended_units") == "unit_a",
+                   LIVELINESS_LEASE_S + 5.0, "both consumers to see unit_a stopped")
+        runner.spin_for(LIVELINESS_LEASE_S + 0.5)     # past the lease: still not lost
+        compressor = diag_values(monitor, COMPRESSOR)
+        assert compressor["lost_units"] == "" and compressor["machine_1/unit_a.alive"] == "False"
+        assert float(compressor["machine_1/unit_a.cumulative_mass"]) > 0.0
+        assert diag_values(monitor, DISTRIBUTION)["lost_units"] == ""
+        for name in (COMPRESSOR, DISTRIBUTION):
+            assert _error_event(monitor, name, "unit_a", stopped) is None, name
     finally:
         runner.stop()

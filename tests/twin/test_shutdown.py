@@ -95,3 +95,23 @@ def test_killed_launcher_leaves_no_orphans(tmp_path, ros_env):
         os.kill(pid, signal.SIGKILL)
     assert not left, "node processes outlived a SIGKILLed launcher"
     assert not (report / "report.json").exists()
+
+
+def test_a_node_whose_clean_stop_hangs_exits_at_the_deadline(ros_env):
+    script = """
+import os, signal, sys, threading, time
+from pneumo_twin.nodes import common
+common.STOP_DEADLINE = 0.5
+stop = threading.Event()
+signal.signal(signal.SIGTERM, common._stop_handler(stop, "hung_node"))
+os.kill(os.getpid(), signal.SIGTERM)
+stop.wait(5)
+time.sleep(30)          # a clean stop that never returns
+"""
+    start = time.monotonic()
+    result = subprocess.run([sys.executable, "-c", script], env=ros_env, capture_output=True,
+                            text=True, timeout=20)
+    elapsed = time.monotonic() - start
+    assert result.returncode == 3, result.stderr
+    assert "hung_node: error: no clean stop within 0.5 s; exiting" in result.stderr
+    assert elapsed < 10.0

@@ -49,8 +49,8 @@ from pneumo_twin.models.machine import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPL
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
-                                      ModelClock, Param, declare_params, load_plant_selection,
-                                      node_main, range_check_callback)
+                                      ModelClock, Param, PublisherLiveness, declare_params,
+                                      load_plant_selection, node_main, range_check_callback)
 
 __all__ = ["ActuatorNode", "PARAMS", "main"]
 
@@ -156,7 +156,7 @@ class ActuatorNode(Node):
         self.stats = {"ticks": 0, "overruns": 0, "max_lag": 0.0, "last_lag": 0.0,
                       "max_tick_delay": 0.0, "cycles": 0}
         self._overrun_time = -math.inf
-        self._supply_alive = None
+        self._supply_liveness = PublisherLiveness()
         self._cycling = False
         self._lags = deque(maxlen=LAG_HISTORY)
         self._delays = deque(maxlen=LAG_HISTORY)
@@ -233,7 +233,7 @@ class ActuatorNode(Node):
         self._supply_messages += 1
 
     def on_supply_liveliness(self, info):
-        self._supply_alive = info.alive_count > 0
+        self._supply_liveness.update(info)
         self.diagnostics.publish_if_changed()
 
     # -- the tick -------------------------------------------------------------------------
@@ -426,9 +426,11 @@ class ActuatorNode(Node):
             message = (f"behind real time: lag {stats['last_lag'] * 1e3:.2f} ms, max "
                        f"{stats['max_lag'] * 1e3:.2f} ms, max tick delay "
                        f"{stats['max_tick_delay'] * 1e3:.2f} ms, {stats['overruns']} overruns")
-        elif self._supply_alive is False:
+        elif self._supply_liveness.alive is False:
             level = "WARN"
-            message = "supply publisher lost (liveliness): holding the last supply pressure"
+            message = ("supply publisher " + ("stopped" if self._supply_liveness.ended
+                                              else "lost (liveliness)")
+                       + ": holding the last supply pressure")
         else:
             level = "OK"
             message = f"real time, {stats['overruns']} overruns"

@@ -45,7 +45,7 @@ __all__ = ["Param", "PLANT_PARAMS", "declare_params", "params_help", "load_plant
            "range_check_callback", "Diagnostics", "ModelClock", "NodeStartError", "node_main",
            "split_ros_args", "PlantSelection", "make_executor", "EXECUTOR_ENV",
            "CountingPublisher", "published_counts", "PUBLISHED_PREFIX", "wait_for_recorder",
-           "RECORDER_ENV", "RECORDER_WAIT_TIMEOUT"]
+           "RECORDER_ENV", "RECORDER_WAIT_TIMEOUT", "PublisherLiveness"]
 
 
 class NodeStartError(ValueError):
@@ -308,6 +308,45 @@ def wait_for_recorder(node, recorder, timeout=RECORDER_WAIT_TIMEOUT, stop=None):
         time.sleep(0.01)
 
 
+class PublisherLiveness:
+    """Liveliness of the one publisher of a subscribed topic, from QoS liveliness events.
+
+    ``alive`` is None before the publisher is seen, True while it is alive and False once it
+    is gone; ``ended`` tells how it went. DDS counts a writer whose lease expired (a killed or
+    hung process) in ``not_alive_count``, and one deleted by its node (a clean stop) in
+    neither count, so a clean stop is ``ended`` and a lost writer is not. A writer once lost
+    stays lost (not ended) until it is alive again, also when discovery forgets it later.
+    """
+
+    def __init__(self):
+        self.alive = None
+        self.ended = False
+
+    @property
+    def lost(self):
+        """True when the publisher went away without a clean stop."""
+        return self.alive is False and not self.ended
+
+    def seen(self):
+        """A message arrived: the publisher is alive, even if its first event was missed."""
+        if self.alive is None:
+            self.alive = True
+
+    def update(self, info):
+        """Apply a ``QoSLivelinessChangedInfo``; return ``"alive"``, ``"lost"`` or ``"ended"``
+        when the state changed, else None."""
+        if info.alive_count > 0:
+            if self.alive is True:
+                return None
+            self.alive, self.ended = True, False
+            return "alive"
+        if self.alive is False:
+            return None
+        self.ended = info.not_alive_count == 0 and self.alive is True
+        self.alive = False
+        return "ended" if self.ended else "lost"
+
+
 class Diagnostics:
     """The ``DiagnosticStatus`` of one node on ``/diagnostics``.
 
@@ -467,6 +506,28 @@ def split_ros_args(argv):
     return argv, []
 
 
+STOP_DEADLINE = 10.0
+"""[s] from SIGINT/SIGTERM to a hard exit (status 3) of a node whose clean stop hangs (a DDS
+shutdown that never returns): a stopped plant leaves no process behind."""
+
+
+def _stop_handler(stop, prog):
+    """Signal handler: ask the spin loop to stop, and arm the hard-exit deadline once."""
+    def handler(*_):
+        if stop.is_set():
+            return
+        stop.set()
+
+        def hard_exit():
+            print(f"{prog}: error: no clean stop within {STOP_DEADLINE:g} s; exiting",
+                  file=sys.stderr, flush=True)
+            os._exit(3)
+        timer = threading.Timer(STOP_DEADLINE, hard_exit)
+        timer.daemon = True
+        timer.start()
+    return handler
+
+
 def node_main(prog, description, params, factory, argv=None):
     """The ``main()`` of a node executable.
 
@@ -497,7 +558,8 @@ def node_main(prog, description, params, factory, argv=None):
     Prints ``READY`` on stdout once the node is built. SIGINT and SIGTERM stop the spin loop;
     a node with ``DRAIN_ON_STOP`` [s] goes on taking messages that long (the last draws of
     peers stopping at the same time), then its ``finish()`` (if any) publishes its last
-    messages before ``destroy_node()`` and ``try_shutdown()``.
+    messages before ``destroy_node()`` and ``try_shutdown()``. A stop that has not completed
+    ``STOP_DEADLINE`` after the signal ends the process with status 3.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
     own, _ = split_ros_args(argv)
@@ -515,8 +577,8 @@ def node_main(prog, description, params, factory, argv=None):
 
     stop = threading.Event()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {sig: signal.signal(sig, lambda *_: stop.set())
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+    handler = _stop_handler(stop, prog)
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         try:

@@ -36,8 +36,8 @@ from pneumo_msgs.msg import (CompressorState, CycleReport, MachineEnergy, PlantE
 from pneumo_twin.models.measured import specific_power_curve
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, Param,
-                                      declare_params, load_plant_selection, node_main,
-                                      range_check_callback)
+                                      PublisherLiveness, declare_params, load_plant_selection,
+                                      node_main, range_check_callback)
 from pneumo_twin.physics.compressor import inlet_density
 from pneumo_twin.physics.energy import JOULES_PER_KWH
 
@@ -62,9 +62,14 @@ class _Unit:
         self.cumulative = 0.0
         self.stamp_ns = -1
         self.messages = 0
-        self.alive = None
+        self.liveness = PublisherLiveness()
         self.pending = []            # CycleReports since the last machine cycle
         self.reports = 0
+
+    @property
+    def alive(self):
+        """None before the draw publisher is seen, True while alive, False once gone."""
+        return self.liveness.alive
 
 
 class CompressorNode(Node):
@@ -149,9 +154,7 @@ class CompressorNode(Node):
         unit = self.units[key]
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         unit.messages += 1
-        if unit.alive is None:
-            unit.alive = True   # a message proves the publisher alive, even if the first
-                                # liveliness event was missed
+        unit.liveness.seen()
         if stamp < unit.stamp_ns:
             return
         unit.stamp_ns = stamp
@@ -171,19 +174,20 @@ class CompressorNode(Node):
 
     def on_liveliness(self, key, info):
         unit = self.units[key]
-        alive = info.alive_count > 0
-        if alive != unit.alive:
-            first = unit.alive is None
-            unit.alive = alive
-            if not alive:
-                self.get_logger().error(f"unit {key[0]}/{key[1]}: draw publisher lost "
-                                        f"(liveliness)")
-            elif not first:
-                self.get_logger().info(f"unit {key[0]}/{key[1]}: draw publisher back "
-                                       f"(liveliness)")
-            self.diagnostics.publish()
-            if not alive:
-                self.try_close_machine(key[0])
+        first = unit.alive is None
+        change = unit.liveness.update(info)
+        if change is None:
+            return
+        if change == "lost":
+            self.get_logger().error(f"unit {key[0]}/{key[1]}: draw publisher lost (liveliness)")
+        elif change == "ended":
+            self.get_logger().info(f"unit {key[0]}/{key[1]}: draw publisher ended (node "
+                                   f"stopped)")
+        elif not first:
+            self.get_logger().info(f"unit {key[0]}/{key[1]}: draw publisher back (liveliness)")
+        self.diagnostics.publish()
+        if change != "alive":
+            self.try_close_machine(key[0])
 
     # -- energy ---------------------------------------------------------------------------
 
@@ -255,17 +259,23 @@ class CompressorNode(Node):
         self.publish_plant()
 
     def collect_diagnostics(self):
-        lost = [u for u in self.units.values() if u.alive is False]
+        lost = [u for u in self.units.values() if u.liveness.lost]
+        ended = [u for u in self.units.values() if u.liveness.ended]
         if lost:
             level = "ERROR"
             message = "; ".join(f"unit {u.machine}/{u.name}: draw publisher lost (liveliness), "
                                 f"its mass so far kept ({u.cumulative:.6g} kg)" for u in lost)
+        elif ended:
+            level = "OK"
+            message = (f"serving {len(self.units) - len(ended)} of {len(self.units)} units; "
+                       f"{len(ended)} stopped, their masses kept")
         else:
             level = "OK"
             message = f"serving {len(self.units)} units"
         values = {"cumulative_mass": self.cumulative_mass,
                   "specific_energy": self.specific_energy,
-                  "lost_units": ",".join(f"{u.machine}/{u.name}" for u in lost)}
+                  "lost_units": ",".join(f"{u.machine}/{u.name}" for u in lost),
+                  "ended_units": ",".join(f"{u.machine}/{u.name}" for u in ended)}
         for u in self.units.values():
             values[f"{u.machine}/{u.name}.cumulative_mass"] = u.cumulative
             values[f"{u.machine}/{u.name}.messages"] = u.messages

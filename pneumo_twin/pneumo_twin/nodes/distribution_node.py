@@ -13,7 +13,10 @@ late or lost message), m_j is extrapolated with the unit's last flow for at most
 ``extrapolation_limit``; the difference between what the network delivered and the history is
 made up at the rate error / ``correction_time``. So the network delivers exactly the mass the
 units reported, also when draw messages are lost (the next message carries the running total),
-and a lost message only smears the draw in time.
+and a lost message only smears the draw in time. The one exception is the mass a unit drew
+before this node received its first sample (discovery matched late, or the node restarted):
+the network never saw it happen, so it is not pushed through the pipes afterwards; the
+diagnostics report it per unit as ``<unit>.unseen_mass`` (zero when the node was there first).
 
 Dead peer: every draw subscription has a liveliness lease (``interface.DRAW_QOS``); when a
 unit's publisher loses liveliness (a killed process) the liveliness event callback reports it
@@ -42,8 +45,9 @@ from pneumo_twin.physics.constants import (ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
-                                      ModelClock, NodeStartError, Param, declare_params,
-                                      load_plant_selection, node_main, range_check_callback)
+                                      ModelClock, NodeStartError, Param, PublisherLiveness,
+                                      declare_params, load_plant_selection, node_main,
+                                      range_check_callback)
 
 __all__ = ["DistributionNode", "PARAMS", "main"]
 
@@ -83,8 +87,13 @@ class _UnitDraw:
         self.masses = deque()
         self.flow = 0.0          # last known mean flow [kg/s]
         self.messages = 0
-        self.alive = None        # None: never seen; True/False from liveliness events
-        self.lost_at = None
+        self.liveness = PublisherLiveness()
+        self.unseen_mass = 0.0   # drawn before the first sample received [kg]
+
+    @property
+    def alive(self):
+        """None before the draw publisher is seen, True while alive, False once gone."""
+        return self.liveness.alive
 
     def add(self, times, masses):
         for t, m in zip(times, masses):
@@ -92,6 +101,12 @@ class _UnitDraw:
                 continue
             if self.times:
                 self.flow = (m - self.masses[-1]) / (t - self.times[-1])
+            else:
+                # What the unit drew before this node received it (discovery matched late,
+                # or this node restarted) never went through the network: pushed through
+                # now, it would be a burst at the choked limit that empties the supply pipe.
+                # It counts as delivered; the history starts here.
+                self.unseen_mass = float(m)
             self.times.append(t)
             self.masses.append(m)
 
@@ -109,7 +124,7 @@ class _UnitDraw:
         """Cumulative mass to have delivered at the times ``grid`` [kg]."""
         if not self.times:
             return np.zeros(len(grid))
-        times, masses = np.asarray(self.times), np.asarray(self.masses)
+        times, masses = np.asarray(self.times), np.asarray(self.masses) - self.unseen_mass
         values = np.interp(grid, times, masses)
         last_time, last_mass = times[-1], masses[-1]
         if self.alive is not False:
@@ -192,6 +207,7 @@ class DistributionNode(Node):
         self.stats = {"ticks": 0, "overruns": 0, "max_lag": 0.0, "last_lag": 0.0,
                       "max_tick_delay": 0.0}
         self._overrun_time = -math.inf
+        self._drawing = False
 
         name = machine.name
         counted = {"publisher_class": CountingPublisher}  # published:<topic> in diagnostics
@@ -240,22 +256,27 @@ class DistributionNode(Node):
         draw = self.draws[unit]
         draw.add(times, msg.cumulative_mass)
         draw.messages += 1
-        if draw.alive is None:
-            draw.alive = True   # a message proves the publisher alive, even if the first
-                                # liveliness event was missed
+        draw.liveness.seen()
+        if not self._drawing:
+            # real-time figures count from the first draw on (as the actuators' from the
+            # first valve command): start-up stalls are not the node keeping up
+            self._drawing = True
+            self.stats.update(ticks=0, overruns=0, max_lag=0.0, max_tick_delay=0.0)
+            self._overrun_time = -math.inf
 
     def on_liveliness(self, unit, info):
         draw = self.draws[unit]
-        alive = info.alive_count > 0
-        if alive != draw.alive:
-            first = draw.alive is None
-            draw.alive = alive
-            draw.lost_at = None if alive else self.clock.now()
-            if not alive:
-                self.get_logger().error(f"unit {unit}: draw publisher lost (liveliness)")
-            elif not first:
-                self.get_logger().info(f"unit {unit}: draw publisher back (liveliness)")
-            self.diagnostics.publish()
+        first = draw.alive is None
+        change = draw.liveness.update(info)
+        if change is None:
+            return
+        if change == "lost":
+            self.get_logger().error(f"unit {unit}: draw publisher lost (liveliness)")
+        elif change == "ended":
+            self.get_logger().info(f"unit {unit}: draw publisher ended (node stopped)")
+        elif not first:
+            self.get_logger().info(f"unit {unit}: draw publisher back (liveliness)")
+        self.diagnostics.publish()
 
     # -- the tick -------------------------------------------------------------------------
 
@@ -380,7 +401,8 @@ class DistributionNode(Node):
     def collect_diagnostics(self):
         stats = self.stats
         now = self.clock.now() or 0.0
-        lost = [n for n in self.names if self.draws[n].alive is False]
+        lost = [n for n in self.names if self.draws[n].liveness.lost]
+        ended = [n for n in self.names if self.draws[n].liveness.ended]
         period = float(self.get_parameter("diagnostics_period").value)
         if lost:
             level = "ERROR"
@@ -393,18 +415,24 @@ class DistributionNode(Node):
             message = (f"behind real time: max lag {stats['max_lag'] * 1e3:.2f} ms, max tick "
                        f"delay {stats['max_tick_delay'] * 1e3:.2f} ms, {stats['overruns']} "
                        f"overruns")
+        elif ended:
+            level = "OK"
+            message = (f"serving {len(self.names) - len(ended)} of {len(self.names)} units; "
+                       f"{len(ended)} stopped, their masses kept")
         else:
             level, message = "OK", f"serving {len(self.names)} units"
         values = {"model_time": self.network_time, "lag": stats["last_lag"],
                   "max_lag": stats["max_lag"], "max_tick_delay": stats["max_tick_delay"],
                   "overruns": stats["overruns"], "supply_model": self.machine.supply_model,
-                  "lost_units": ",".join(lost), "network_errors": self._network_errors}
+                  "lost_units": ",".join(lost), "ended_units": ",".join(ended),
+                  "network_errors": self._network_errors}
         block = self._last_block
         for index, name in enumerate(self.names):
             draw = self.draws[name]
             values[f"{name}.cumulative_mass"] = float(draw.last[1])
             values[f"{name}.delivered_mass"] = (float(block.unit_outflow_mass[index])
                                                 if block is not None else 0.0)
+            values[f"{name}.unseen_mass"] = draw.unseen_mass
             values[f"{name}.alive"] = draw.alive
             values[f"{name}.messages"] = draw.messages
         if block is not None:
