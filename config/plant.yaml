@@ -49,6 +49,9 @@ plant:
         time_constant: 5.0e-3           # [s]
       inlet_pipe: {length: 8.0, inner_diameter: 0.025}   # regulator -> vessel
       vessel: {volume: 9.6e-3, heat_exchange: isothermal}
+      # inlet and supply pipes (assumed): wall at ambient, natural and mild forced convection
+      supply_pipe_heat_exchange: {mode: convective, heat_transfer_coefficient: 20.0}  # [W/(m^2 K)]
+      supply_pipe_friction: blasius     # smooth tubes; haaland uses each pipe's roughness
       units:
         - &unit_a
           name: unit_a

@@ -47,7 +47,9 @@ def _default_text(f):
     if f.default is dataclasses.MISSING:
         return "**required**"
     if dataclasses.is_dataclass(f.default):
-        return "defaults"
+        changed = [(g.name, getattr(f.default, g.name)) for g in dataclasses.fields(f.default)
+                   if getattr(f.default, g.name) != g.default]
+        return ", ".join(f"`{name}: {value}`" for name, value in changed) or "defaults"
     if f.default is None or f.default == ():
         return "-"
     return f"`{f.default}`"

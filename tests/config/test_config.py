@@ -113,6 +113,11 @@ BAD_CHANGES = [
      "plant.compressor.specific_power.record", "an existing file"),
     ("fractional degree", "plant.compressor.specific_power.fit_degree", 2.5,
      "plant.compressor.specific_power.fit_degree", "a whole number"),
+    ("unknown friction law", "plant.machines[0].supply_pipe_friction", "colebrook",
+     "plant.machines[0].supply_pipe_friction", "one of blasius, haaland, none"),
+    ("negative wall coefficient", "plant.machines[0].supply_pipe_heat_exchange",
+     {"mode": "convective", "heat_transfer_coefficient": -5.0},
+     "plant.machines[0].supply_pipe_heat_exchange.heat_transfer_coefficient", ">= 0"),
 ]
 
 

@@ -61,6 +61,34 @@ def test_pressure_falls_along_the_flow_path_under_a_steady_draw(machine):
     assert SET_PRESSURE - 2.0e4 < regulator_pressure < SET_PRESSURE
 
 
+def _drop_at_a_steady_draw(machine, draw=0.01):
+    """Vessel pressure minus the mean valve-inlet pressure of unit_a at a steady draw [Pa]."""
+    supply = _network(machine)
+    supply.advance(1.0, [draw, 0.0])
+    block = supply.advance(0.5, [draw, 0.0])        # mean over the residual acoustic ringing
+    vessel_pressure, _, _ = supply.vessel_state()
+    return vessel_pressure, vessel_pressure - float(np.mean(block.valve_inlet_pressure[0]))
+
+
+def test_the_machine_sets_the_supply_pipes_friction_and_heat_exchange(machine, replace):
+    drops = {}
+    for friction, heat in (("none", "adiabatic"), ("blasius", "adiabatic"),
+                           ("haaland", "isothermal")):
+        vessel_pressure, drops[friction] = _drop_at_a_steady_draw(replace(
+            machine, supply_pipe_friction=friction,
+            supply_pipe_heat_exchange=HeatExchange(mode=heat)))
+    # 2.4 m x 8 mm smooth pipe at 10 g/s (Re ~ 9e4): the dynamic head the flow gains plus
+    # Darcy-Weisbach f L / D with Blasius' f; Haaland's smooth-pipe f is within a few %
+    rho = vessel_pressure / (287.05 * 293.15)
+    velocity = 0.01 / (rho * np.pi / 4 * 0.008 ** 2)
+    dynamic = rho * velocity ** 2 / 2
+    darcy = 0.3164 / (rho * velocity * 0.008 / 1.81e-5) ** 0.25
+    assert drops["blasius"] == pytest.approx((1.0 + darcy * 2.40 / 0.008) * dynamic, rel=0.15)
+    assert drops["haaland"] == pytest.approx(drops["blasius"], rel=0.15)
+    # without friction only the entrance acceleration is left (the ringing is undamped)
+    assert abs(drops["none"]) < 0.25 * drops["blasius"]
+
+
 def test_ideal_supply_has_the_same_interface(machine):
     ideal = IdealSupply.from_machine(machine)
     block = ideal.advance(0.01, {"unit_a": 0.01})

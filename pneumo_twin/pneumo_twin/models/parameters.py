@@ -336,6 +336,12 @@ class Machine(ParameterSet):
     regulator: Regulator | None = None
     inlet_pipe: Pipe | None = None
     vessel: Vessel | None = None
+    supply_pipe_heat_exchange: HeatExchange = HeatExchange(mode="convective",
+                                                           heat_transfer_coefficient=20.0)
+    supply_pipe_friction: str = choice("blasius", "haaland", "none", default="blasius",
+                                       doc="wall friction of the inlet and supply pipes above "
+                                           "Re 4000 (laminar 64/Re below); haaland uses each "
+                                           "pipe's roughness")
 
     def cross_checks(self):
         problems = []

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.parameters import Ambient, HeatExchange
+from pneumo_twin.models.parameters import Ambient, Machine
 from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
                                            DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
                                            DEFAULT_TIME_STEP, PipeNetwork)
@@ -49,7 +49,7 @@ __all__ = [
     "grid_convergence_study", "DEFAULT_PIPE_HEAT_EXCHANGE",
 ]
 
-DEFAULT_PIPE_HEAT_EXCHANGE = HeatExchange(mode="convective", heat_transfer_coefficient=20.0)
+DEFAULT_PIPE_HEAT_EXCHANGE = Machine.__dataclass_fields__["supply_pipe_heat_exchange"].default
 """Wall heat exchange of the supply-network pipes when none is given (assumed: natural and
 mild forced convection, h = 20 W/(m^2 K), wall at the ambient temperature). Pressure waves stay
 adiabatic (their speed is sqrt(gamma R T)); slow flow relaxes towards the wall temperature."""
@@ -161,9 +161,10 @@ class SupplyNetwork:
         Time step [s] (the paper: 2e-5 s); refused with a ``DomainError`` naming the pipe when
         it breaks the CFL condition.
     pipe_heat_exchange : pneumo_twin.models.parameters.HeatExchange, optional
-        Wall heat exchange of the pipes; default ``DEFAULT_PIPE_HEAT_EXCHANGE``.
-    friction : {"blasius", "haaland", "none"}
-        Wall-friction model of the pipes.
+        Wall heat exchange of the pipes; default ``machine.supply_pipe_heat_exchange``
+        (itself ``DEFAULT_PIPE_HEAT_EXCHANGE`` unless configured).
+    friction : {"blasius", "haaland", "none"}, optional
+        Wall-friction model of the pipes; default ``machine.supply_pipe_friction``.
     initial_pressure : float, optional
         Initial uniform pressure of pipes and vessel [Pa]; default the regulator set point.
     cfl_max, design_mach, artificial_viscosity
@@ -179,7 +180,7 @@ class SupplyNetwork:
 
     def __init__(self, machine, *, distribution_pressure, ambient=Ambient(),
                  distribution_temperature=None, grid_spacing=DEFAULT_GRID_SPACING,
-                 time_step=DEFAULT_TIME_STEP, pipe_heat_exchange=None, friction="blasius",
+                 time_step=DEFAULT_TIME_STEP, pipe_heat_exchange=None, friction=None,
                  initial_pressure=None, cfl_max=DEFAULT_CFL_MAX, design_mach=DEFAULT_DESIGN_MACH,
                  artificial_viscosity=DEFAULT_ARTIFICIAL_VISCOSITY):
         for key in ("regulator", "inlet_pipe", "vessel"):
@@ -189,7 +190,8 @@ class SupplyNetwork:
             if unit.supply_pipe is None:
                 raise DomainError(f"{machine.name}.units[{i}].supply_pipe", None,
                                   "given for the extended supply")
-        heat = pipe_heat_exchange or DEFAULT_PIPE_HEAT_EXCHANGE
+        heat = pipe_heat_exchange or machine.supply_pipe_heat_exchange
+        friction = friction or machine.supply_pipe_friction
         regulator = machine.regulator
         t_amb = ambient.temperature
         t_dist = machine.supply_temperature if distribution_temperature is None \
