@@ -58,15 +58,19 @@ def test_overrun_reported_and_bad_parameter_refused(tmp_path):
         runner.stop()
 
 
-def _wait_until_both_count_unit_a(runner):
-    """Until the compressor and the distribution have both received unit_a's draw (each
-    matches the actuator on its own; the distribution can be seconds later on a busy
-    machine, and a peer it never matched cannot be lost to it)."""
+def _unit_a_process(runner):
+    """unit_a's actuator process, once the compressor and the distribution have both received
+    its draw (each matches the actuator on its own; the distribution can be seconds later on
+    a busy machine, and a peer it never matched cannot be lost to it). Its exit is expected."""
     monitor = runner.monitor
     spin_until(runner, lambda: float(diag_values(monitor, COMPRESSOR).get(
         "machine_1/unit_a.cumulative_mass", 0.0)) > 0.0
         and int(diag_values(monitor, DISTRIBUTION).get("unit_a.messages", 0)) > 0, 20.0,
         "the compressor and the distribution to count unit_a's draw")
+    spec, process = next((spec, child) for spec, child in runner.children
+                         if spec.unit == "unit_a")
+    runner.expected_exits = {spec.name}
+    return process
 
 
 def test_killed_actuator_is_reported_and_the_others_are_served(tmp_path):
@@ -75,10 +79,7 @@ def test_killed_actuator_is_reported_and_the_others_are_served(tmp_path):
     plant, runner = start_plant(tmp_path)
     try:
         monitor = runner.monitor
-        _wait_until_both_count_unit_a(runner)
-        spec, victim = next((spec, child) for spec, child in runner.children
-                            if spec.unit == "unit_a")
-        runner.expected_exits = {spec.name}
+        victim = _unit_a_process(runner)
         killed = time.monotonic()
         victim.kill()
         spin_until(runner, lambda: _error_event(monitor, COMPRESSOR, "unit_a", killed)
@@ -116,10 +117,7 @@ def test_stopped_actuator_is_told_from_a_lost_one(tmp_path):
     plant, runner = start_plant(tmp_path)
     try:
         monitor = runner.monitor
-        _wait_until_both_count_unit_a(runner)
-        spec, victim = next((spec, child) for spec, child in runner.children
-                            if spec.unit == "unit_a")
-        runner.expected_exits = {spec.name}
+        victim = _unit_a_process(runner)
         stopped = time.monotonic()
         victim.send_signal(signal.SIGINT)
         assert victim.wait(timeout=10) == 0

@@ -318,9 +318,11 @@ class PublisherLiveness:
     stays lost (not ended) until it is alive again, also when discovery forgets it later.
     """
 
-    def __init__(self):
+    def __init__(self, logger=None, label=""):
         self.alive = None
         self.ended = False
+        self.logger = logger
+        self.label = label
 
     @property
     def lost(self):
@@ -334,17 +336,29 @@ class PublisherLiveness:
 
     def update(self, info):
         """Apply a ``QoSLivelinessChangedInfo``; return ``"alive"``, ``"lost"`` or ``"ended"``
-        when the state changed, else None."""
+        when the state changed, else None. With a logger, log the change (``label``: which
+        publisher): ERROR when lost, INFO when ended or back."""
         if info.alive_count > 0:
             if self.alive is True:
                 return None
+            first = self.alive is None
             self.alive, self.ended = True, False
+            if not first:
+                self._log("info", "back (liveliness)")
             return "alive"
         if self.alive is False:
             return None
         self.ended = info.not_alive_count == 0 and self.alive is True
         self.alive = False
-        return "ended" if self.ended else "lost"
+        if self.ended:
+            self._log("info", "ended (node stopped)")
+            return "ended"
+        self._log("error", "lost (liveliness)")
+        return "lost"
+
+    def _log(self, level, what):
+        if self.logger is not None:
+            getattr(self.logger, level)(f"{self.label} {what}")
 
 
 class Diagnostics:

@@ -56,13 +56,13 @@ PARAMS = (
 
 
 class _Unit:
-    def __init__(self, machine, name):
+    def __init__(self, machine, name, logger=None):
         self.machine = machine
         self.name = name
         self.cumulative = 0.0
         self.stamp_ns = -1
         self.messages = 0
-        self.liveness = PublisherLiveness()
+        self.liveness = PublisherLiveness(logger, f"unit {machine}/{name}: draw publisher")
         self.pending = []            # CycleReports since the last machine cycle
         self.reports = 0
 
@@ -101,7 +101,7 @@ class CompressorNode(Node):
         self.draw_subs, self.report_subs = [], []
         for machine, unit in self.plant.units():
             key = (machine.name, unit.name)
-            self.units[key] = _Unit(machine.name, unit.name)
+            self.units[key] = _Unit(machine.name, unit.name, self.get_logger())
             self.machine_units.setdefault(machine.name, []).append(unit.name)
             callbacks = SubscriptionEventCallbacks(
                 liveliness=lambda info, key=key: self.on_liveliness(key, info))
@@ -173,18 +173,9 @@ class CompressorNode(Node):
         return (m1 - m0) / (t1 - t0) if t1 > t0 else 0.0
 
     def on_liveliness(self, key, info):
-        unit = self.units[key]
-        first = unit.alive is None
-        change = unit.liveness.update(info)
+        change = self.units[key].liveness.update(info)
         if change is None:
             return
-        if change == "lost":
-            self.get_logger().error(f"unit {key[0]}/{key[1]}: draw publisher lost (liveliness)")
-        elif change == "ended":
-            self.get_logger().info(f"unit {key[0]}/{key[1]}: draw publisher ended (node "
-                                   f"stopped)")
-        elif not first:
-            self.get_logger().info(f"unit {key[0]}/{key[1]}: draw publisher back (liveliness)")
         self.diagnostics.publish()
         if change != "alive":
             self.try_close_machine(key[0])

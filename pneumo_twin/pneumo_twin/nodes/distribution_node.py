@@ -81,13 +81,13 @@ PARAMS = PLANT_PARAMS + (
 class _UnitDraw:
     """Received cumulative-mass history of one unit (model time of the distribution node)."""
 
-    def __init__(self, name):
+    def __init__(self, name, logger=None):
         self.name = name
         self.times = deque()
         self.masses = deque()
         self.flow = 0.0          # last known mean flow [kg/s]
         self.messages = 0
-        self.liveness = PublisherLiveness()
+        self.liveness = PublisherLiveness(logger, f"unit {name}: draw publisher")
         self.unseen_mass = 0.0   # drawn before the first sample received [kg]
 
     @property
@@ -185,7 +185,7 @@ class DistributionNode(Node):
         self.draw_delay = float(values["draw_delay"])
         self.lag_limit = float(values["lag_limit"])
         self.names = tuple(unit.name for unit in machine.units)
-        self.draws = {name: _UnitDraw(name) for name in self.names}
+        self.draws = {name: _UnitDraw(name, self.get_logger()) for name in self.names}
         # No unit can draw (or push back) more than its directional valve's choked flow at
         # the distribution pressure (Eq. 10 with Phi = 1): the bound keeps a catch-up of
         # late or lost draws physical, so it cannot break the network's CFL limit.
@@ -265,18 +265,8 @@ class DistributionNode(Node):
             self._overrun_time = -math.inf
 
     def on_liveliness(self, unit, info):
-        draw = self.draws[unit]
-        first = draw.alive is None
-        change = draw.liveness.update(info)
-        if change is None:
-            return
-        if change == "lost":
-            self.get_logger().error(f"unit {unit}: draw publisher lost (liveliness)")
-        elif change == "ended":
-            self.get_logger().info(f"unit {unit}: draw publisher ended (node stopped)")
-        elif not first:
-            self.get_logger().info(f"unit {unit}: draw publisher back (liveliness)")
-        self.diagnostics.publish()
+        if self.draws[unit].liveness.update(info) is not None:
+            self.diagnostics.publish()
 
     # -- the tick -------------------------------------------------------------------------
 
