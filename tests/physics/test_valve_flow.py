@@ -119,3 +119,25 @@ def test_domain_error_message_names_value_and_range():
         mass_flow_iso6358(7e5, 1e5, 293.15, -1e-9, 0.3)
     with pytest.raises(DomainError, match="critical_pressure_ratio"):
         mass_flow_iso6358(7e5, 1e5, 293.15, 1e-9, 1.2)
+
+
+@pytest.mark.parametrize("pipe_pressure", [1.2e5, 4.0e5, 6.2e5, 6.249e5, 6.3e5])
+def test_line_coupled_supply_solves_its_pipe_end_relation(pipe_pressure):
+    from pneumo_twin.physics.components import (directional_valve_way_flow,
+                                                line_coupled_supply_flow)
+
+    wave, impedance, conductance, ratio = 6.25e5, 6.8e6, 4.4043e-8, 0.27
+    flow, _, supply = line_coupled_supply_flow(wave, impedance, 293.15, pipe_pressure, 293.15,
+                                               conductance, ratio)
+    # p_s = p_w - Z q, and q is the Eq. 13 supply-way flow at that p_s
+    assert supply == pytest.approx(wave - impedance * flow, rel=1e-12, abs=1e-6)
+    held, _ = directional_valve_way_flow(True, supply, 293.15, pipe_pressure, 293.15, 101325.0,
+                                         293.15, conductance, ratio)
+    assert flow == pytest.approx(held, rel=1e-12, abs=1e-15)
+    # the line takes part of the pressure difference: less flow than with p_w held, same sign
+    stiff, _ = directional_valve_way_flow(True, wave, 293.15, pipe_pressure, 293.15, 101325.0,
+                                          293.15, conductance, ratio)
+    assert abs(flow) < abs(stiff) and flow * stiff > 0.0
+    no_line, _, held_supply = line_coupled_supply_flow(wave, 0.0, 293.15, pipe_pressure, 293.15,
+                                                       conductance, ratio)
+    assert (no_line, held_supply) == (stiff, wave)

@@ -134,3 +134,21 @@ def test_models_import_without_rclpy():
     code = ("import sys; sys.modules['rclpy'] = None; sys.modules['pneumo_msgs'] = None; "
             "import pneumo_twin.models.machine")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_line_coupling_needs_no_filter_and_converges_with_the_block(plant, units):
+    """The units see their supply pipe as wave pressure and impedance (p_s = p_w - Z q): the
+    coupling is stable without any filter and the per-cycle masses converge as the block
+    (the delay of the incoming wave) shrinks."""
+    masses = {}
+    for interval in (1e-3, 5e-4):
+        result = simulate_machine(plant, cycles=2, units=units, coupling="line",
+                                  coupling_interval=interval)
+        assert abs(result.coupling_error) < 1e-12
+        assert abs(result.mass_balance_error) < 1e-9 * result.regulator_inflow_mass
+        pressure = result.supply_pressure
+        assert 0.3e6 < pressure.min() and pressure.max() < plant.distribution_pressure
+        masses[interval] = {name: np.mean([c.supply_port_mass for c in cycles])
+                            for name, cycles in result.cycles.items()}
+    for name, mass in masses[1e-3].items():
+        assert mass == pytest.approx(masses[5e-4][name], rel=3e-3), name

@@ -32,10 +32,12 @@ def plant_run(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def offline(plant_run):
-    from pneumo_twin.models.machine import simulate_machine
+    from pneumo_twin.models.machine import DEFAULT_COUPLING_INTERVAL, simulate_machine
 
     plant, _ = plant_run
-    return simulate_machine(plant, cycles=CYCLES)
+    # like for like: the twin holds p_s through the filter, in 2 ms draw samples
+    return simulate_machine(plant, cycles=CYCLES, coupling="filter",
+                            coupling_interval=DEFAULT_COUPLING_INTERVAL)
 
 
 def test_cycle_air_mass_agrees_with_the_offline_model(plant_run, offline):

@@ -58,9 +58,12 @@ def add_arguments(parser):
     parser.add_argument("--grid-spacing", type=float, default=0.01, metavar="M",
                         help="pipe cell width of the extended model [m] (default: the "
                              "paper's 0.01)")
+    parser.add_argument("--coupling", choices=("line", "filter"), default="line",
+                        help="how the unit sees its supply pipe: wave pressure and impedance "
+                             "(line, the default) or the filtered valve-inlet pressure")
     parser.add_argument("--supply-filter-time", type=float, default=None, metavar="S",
-                        help="time constant of the coupling's valve-inlet pressure filter [s] "
-                             "(default: machine.py's, 0.1)")
+                        help="time constant of the filter coupling's valve-inlet pressure "
+                             "filter [s] (default: machine.py's, 0.1)")
     parser.add_argument("--output", default=os.path.join("out", "extended"), metavar="DIR",
                         help="folder for the JSON, the tables and the figures "
                              "(default: out/extended)")
@@ -101,8 +104,11 @@ class _Progress:
             return
         what = ("ideal supply" if result.get("supply_model") == "ideal"
                 else f"{1e3 * result['grid_spacing']:g} mm")
-        print(f"{self.label}: {done}/{total} {result['label']} ({what}), filter "
-              f"{1e3 * result['supply_filter_time']:g} ms: {result['cycles']} cycles, "
+        coupling = (f"filter {1e3 * result['supply_filter_time']:g} ms"
+                    if result.get("coupling", "filter") == "filter"
+                    else f"line coupling {1e3 * result['coupling_interval']:.3g} ms")
+        print(f"{self.label}: {done}/{total} {result['label']} ({what}), {coupling}: "
+              f"{result['cycles']} cycles, "
               f"{result['duration']:.2f} s simulated in {result['elapsed']:.1f} s",
               file=sys.stderr, flush=True)
 
@@ -152,11 +158,11 @@ def run(args):
         outcome = extended.run_comparison(
             plant, cycles, accounting=args.accounting, grid_spacing=args.grid_spacing,
             dtva_cache_dir=cache_root / "sweep", supply_filter_time=filter_time,
-            progress=_Progress("extended"), **common)
+            coupling=args.coupling, progress=_Progress("extended"), **common)
         compared_at = time.perf_counter()
         if args.grid_study:
             grid = extended.grid_study(plant, args.grid_case, spacings,
-                                       supply_filter_time=filter_time,
+                                       supply_filter_time=filter_time, coupling=args.coupling,
                                        progress=_Progress("grid study"), **common)
         if args.filter_study:
             times = sorted({*extended.FILTER_STUDY_TIMES, filter_time})
@@ -173,7 +179,8 @@ def run(args):
     document = {
         "plant": plant.name, "accounting": args.accounting,
         "specific_energy_J_per_kg": outcome.specific_energy,
-        "grid_spacing_m": args.grid_spacing, "supply_filter_time_s": filter_time,
+        "grid_spacing_m": args.grid_spacing, "coupling": args.coupling,
+        "supply_filter_time_s": filter_time,
         "cycle_tolerance": extended.CYCLE_TOLERANCE,
         "code_version": extended.extended_code_version(),
         "cases": outcome.rows, "stats": outcome.stats,

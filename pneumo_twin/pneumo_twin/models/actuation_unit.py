@@ -519,7 +519,10 @@ class ActuationUnitModel:
         self._scalars[kernel.C_RESTART] = 1.0
         self._mode = np.array([contact], dtype=np.int64)
         self._mode_dense = self._mode.copy()
-        self._inputs = np.array([float(valve_command), supply_pressure, supply_temperature, 0.0])
+        self._inputs = np.zeros(kernel.N_INPUTS)
+        self._inputs[[kernel.I_VALVE_COMMAND, kernel.I_SUPPLY_PRESSURE,
+                      kernel.I_SUPPLY_TEMPERATURE]] = (float(valve_command), supply_pressure,
+                                                       supply_temperature)
         self._scales_array = self._scales(supply_pressure)
         self._public_time = float(time)
         self._fresh = True
@@ -537,7 +540,7 @@ class ActuationUnitModel:
     # -- stepping -------------------------------------------------------------------------
 
     def advance(self, duration, valve_command, supply_pressure, supply_temperature,
-                output_interval=None, external_force=0.0):
+                output_interval=None, external_force=0.0, supply_impedance=0.0):
         """Advance the model by one block with the given inputs.
 
         Parameters
@@ -558,6 +561,10 @@ class ActuationUnitModel:
             External force held over the block [N], positive opposing the forward motion, on
             top of gravity and the configured force windows (Eq. 1, F_ext). A force that is a
             function of time is applied block by block (short blocks where it varies fast).
+        supply_impedance : float, optional
+            Characteristic impedance Z = a / A of the supply line [Pa s/kg], >= 0. With Z > 0,
+            ``supply_pressure`` is the line's wave pressure p_w and the valve inlet sees
+            p_s = p_w - Z q (``physics.components.line_coupled_supply_flow``); 0: p_s held.
 
         Returns
         -------
@@ -586,9 +593,12 @@ class ActuationUnitModel:
         command = controller.command(start_time) if controller else float(valve_command)
         if not math.isfinite(external_force):
             raise DomainError("external_force", external_force, "a finite force in N")
+        if not (math.isfinite(supply_impedance) and supply_impedance >= 0.0):
+            raise DomainError("supply_impedance", supply_impedance, ">= 0 Pa s/kg")
         supply_changed = (supply_pressure != inputs[kernel.I_SUPPLY_PRESSURE]
                           or supply_temperature != inputs[kernel.I_SUPPLY_TEMPERATURE]
-                          or external_force != inputs[kernel.I_EXTERNAL_FORCE])
+                          or external_force != inputs[kernel.I_EXTERNAL_FORCE]
+                          or supply_impedance != inputs[kernel.I_SUPPLY_IMPEDANCE])
         if supply_changed or (controller is None and command != inputs[0]):
             if self._scalars[kernel.C_TIME] > start_time:
                 kernel.rewind(self._vectors, self._scalars, self._mode, self._mode_dense,
@@ -603,6 +613,7 @@ class ActuationUnitModel:
             inputs[kernel.I_SUPPLY_PRESSURE] = supply_pressure
             inputs[kernel.I_SUPPLY_TEMPERATURE] = supply_temperature
             inputs[kernel.I_EXTERNAL_FORCE] = external_force
+            inputs[kernel.I_SUPPLY_IMPEDANCE] = supply_impedance
         if command != inputs[0]:
             self._switch(command)
         written = 0

@@ -24,23 +24,37 @@ Offers:
 
 Coupling
 --------
-Explicit, block by block: over a block of length ``h`` every unit advances with the valve-inlet
-pressure and temperature held; then the supply advances over the same block with each unit's
-mean draw, ``(m_E(t + h) - m_E(t)) / h`` (the difference of the unit's cumulative supply-port
-mass over the block, so the supply delivers exactly the mass the units drew). ``h`` is a whole
-number of supply time steps (rounded to the nearest, at least one).
+Block by block: over a block of length ``h`` every unit advances with its supply inputs held;
+then the supply advances over the same block with each unit's mean draw,
+``(m_E(t + h) - m_E(t)) / h`` (the difference of the unit's cumulative supply-port mass over
+the block, so the supply delivers exactly the mass the units drew). ``h`` is a whole number of
+supply time steps (rounded to the nearest, at least one). Two ways to hold the supply
+(``coupling``):
 
-The pressure held for a unit is the supply's valve-inlet pressure passed through a first-order
-low-pass filter of time constant ``supply_filter_time`` (``SupplyFilter``). Without it the
+``line`` (the default; transmission-line coupling, as fluid-power co-simulation couples
+components through their lines): a unit holds its supply pipe's *wave pressure* p_w (the
+pipe-end pressure at zero draw, i.e. the wave arriving along the pipe) and the pipe's
+characteristic impedance Z = a / A, and its valve inlet sees ``p_s = p_w - Z q``, solved with
+the supply-way flow q inside every right-hand side
+(:func:`~pneumo_twin.physics.components.line_coupled_supply_flow`). The unit's own draw thus
+lowers its p_s at once, as the expansion wave it sends up the pipe does, and what it holds
+from the network is the incoming wave only, which its own draw does not change to first order
+(the Riemann invariant arriving from the interior is constant across the wave the end
+sends). So the coupling is stable at any block length, and the block is a delay of the
+incoming wave: per-cycle masses at the default 1 ms are within 0.15 % of 0.5 ms.
+
+``filter``: a unit holds the valve-inlet pressure itself, through a first-order low-pass
+filter of time constant ``supply_filter_time`` (``SupplyFilter``). Without the filter this
 explicit coupling is unstable on the default plant at any block length: the end of a 2.4 m x
 8 mm supply pipe answers a step of draw with an acoustic pressure step (``a / A`` = 6.8e6 Pa s/kg
 at 293 K), and a directional valve near pressure equalisation changes its flow by more than
 ``A / a`` per pascal of p_s, so the held-pressure iteration has a gain above one and p_s
-alternates block to block. The filter (default 100 ms, several round trips of the supply
-pipe's pressure wave) keeps the vessel and pipe pressure drops the units feel and removes the
-acoustic ringing; it also makes the coupling tolerant of the 10-40 ms transport delay of the ROS
-twin: on the default plant a delay of 10 to 40 ms changes the per-cycle masses by less than
-0.2 % with 100 ms, by up to 1.1 % with 50 ms (``docs/interface.md``).
+alternates block to block. The filter (default 100 ms) keeps the vessel and pipe pressure
+drops and removes the acoustic swings; it also makes the coupling tolerant of the 10-40 ms
+transport delay of the ROS twin, which uses it: on the default plant a delay of 10 to 40 ms
+changes the per-cycle masses by less than 0.2 % with 100 ms, by up to 1.1 % with 50 ms
+(``docs/interface.md``). Against ``line`` it misses the acoustic swings, and the per-cycle
+supply-port masses of the default machine come out 0.2-0.8 % lower.
 
 Work cycles (see :mod:`pneumo_twin.models.work_cycle`): a cycle runs from a forward switch to
 the next; the forward, dwell, backward and stop durations come from the model's events.
@@ -76,11 +90,41 @@ __all__ = [
     "cycle_energy_figures", "resolve_unit", "resolve_machine_units", "initial_supply_state",
     "supply_time_step", "MachineCoSimulation",
     "MachineResult", "simulate_machine", "DEFAULT_COUPLING_INTERVAL", "DEFAULT_GRID_SPACING",
-    "MAX_WAVE_SPEED", "DEFAULT_SUPPLY_FILTER_TIME", "SupplyFilter",
+    "MAX_WAVE_SPEED", "DEFAULT_SUPPLY_FILTER_TIME", "SupplyFilter", "COUPLINGS",
+    "DEFAULT_COUPLING", "DEFAULT_LINE_COUPLING_INTERVAL", "line_coupling_interval",
 ]
 
 DEFAULT_COUPLING_INTERVAL = 2e-3
 """Coupling block of the co-simulation [s] (also the SupplyDraw sample period of the twin)."""
+
+COUPLINGS = ("line", "filter")
+"""How the units see the supply: ``line``, the supply pipe's wave pressure and impedance,
+p_s = p_w - Z q solved with each unit's supply-way flow (transmission-line coupling); ``filter``,
+the valve-inlet pressure held over a block through ``SupplyFilter`` (what the ROS twin does
+across its transport delay)."""
+
+DEFAULT_COUPLING = "line"
+
+DEFAULT_LINE_COUPLING_INTERVAL = 1e-3
+"""Longest coupling block of the line coupling [s]: the wave pressure is held over a block, so
+the block is a delay; on the default plant per-cycle masses at 1 ms are within 0.15 % of
+0.5 ms (2 ms: up to 1.1 %). See ``line_coupling_interval``."""
+
+
+def line_coupling_interval(machine):
+    """Default block of the line coupling [s]: ``DEFAULT_LINE_COUPLING_INTERVAL``, shortened to
+    the one-way wave transit ``L / MAX_WAVE_SPEED`` of the shortest supply pipe.
+
+    The held wave pressure must not lag the pipe's own reflections: a 0.1 m pipe (0.3 ms
+    transit) coupled in 1 ms blocks gives 3.7 % too much air per cycle against the constant
+    p_s it should approach, 0.03 % in 0.18 ms blocks.
+    """
+    interval = DEFAULT_LINE_COUPLING_INTERVAL
+    if machine.supply_model == "extended":
+        pipes = [unit.supply_pipe.length for unit in machine.units if unit.supply_pipe]
+        if pipes:
+            interval = min(interval, min(pipes) / MAX_WAVE_SPEED)
+    return interval
 
 DEFAULT_SUPPLY_FILTER_TIME = 0.1
 """Time constant of the valve-inlet pressure filter between supply and units [s] (see the
@@ -508,8 +552,10 @@ class MachineCoSimulation:
         Ambient and distribution pressure p_d (absolute [Pa]).
     machine : Machine or str
         The machine, or its name in ``plant``.
-    coupling_interval : float
-        Coupling block [s], > 0; rounded to a whole number of supply time steps.
+    coupling_interval : float, optional
+        Coupling block [s], > 0; rounded to a whole number of supply time steps. Default
+        ``DEFAULT_LINE_COUPLING_INTERVAL`` (line coupling) or ``DEFAULT_COUPLING_INTERVAL``
+        (filter).
     supply_model : {None, "ideal", "extended"}
         Override of ``machine.supply_model``.
     grid_spacing : float
@@ -528,6 +574,9 @@ class MachineCoSimulation:
         Integrator tolerance of the unit models [-].
     supply_options : dict, optional
         Further ``SupplyNetwork`` keywords.
+    coupling : {"line", "filter"}
+        How the units see the supply (``COUPLINGS``); ``supply_filter_time`` applies to
+        ``filter`` only.
 
     Raises
     ------
@@ -535,19 +584,25 @@ class MachineCoSimulation:
         For a bad interval, a machine not in the plant or a bad supply option.
     """
 
-    def __init__(self, plant: Plant, machine, *, coupling_interval=DEFAULT_COUPLING_INTERVAL,
+    def __init__(self, plant: Plant, machine, *, coupling_interval=None,
                  supply_model=None, grid_spacing=DEFAULT_GRID_SPACING, time_step=None,
                  units=None, start_times=None,
                  supply_filter_time=DEFAULT_SUPPLY_FILTER_TIME, history_interval=0.01,
-                 relative_tolerance=1e-5, supply_options=None):
+                 relative_tolerance=1e-5, supply_options=None, coupling=DEFAULT_COUPLING):
         if isinstance(machine, str):
             machine = _machine_by_name(plant, machine)
         if supply_model is not None and supply_model != machine.supply_model:
             machine = dataclasses.replace(machine, supply_model=supply_model)
+        if coupling not in COUPLINGS:
+            raise DomainError("coupling", coupling, "one of " + ", ".join(COUPLINGS))
+        if coupling_interval is None:
+            coupling_interval = line_coupling_interval(machine) if coupling == "line" \
+                else DEFAULT_COUPLING_INTERVAL
         if not (math.isfinite(coupling_interval) and coupling_interval > 0):
             raise DomainError("coupling_interval", coupling_interval, "> 0 s")
         if not (math.isfinite(history_interval) and history_interval > 0):
             raise DomainError("history_interval", history_interval, "> 0 s")
+        self.coupling = coupling
         self.plant = plant
         self.machine = machine
         ambient = plant.ambient
@@ -600,6 +655,12 @@ class MachineCoSimulation:
         """Simulated time [s]."""
         return self._blocks * self.coupling_interval
 
+    @property
+    def supply_pressure(self):
+        """Per unit, the valve-inlet pressure of the coupling [Pa abs]: the filtered one the
+        units hold (``filter``) or the network's at the end of the last block (``line``)."""
+        return self._pressure
+
     def completed_cycles(self):
         """Fewest completed cycles over the units."""
         return min(len(records) for records in self.records.values())
@@ -611,20 +672,32 @@ class MachineCoSimulation:
         blocks = int(round(duration / self.coupling_interval))
         interval = self.coupling_interval
         draws = np.zeros(len(self.models))
+        line = self.coupling == "line"
         for _ in range(blocks):
+            if line:
+                wave, temperature, impedance = self.supply.line_coupling_state()
             for j, (model, controller, tracker) in enumerate(
                     zip(self.models, self.controllers, self.trackers)):
-                block = model.advance(interval, controller, float(self._pressure[j]),
-                                      float(self._temperature[j]))
+                if line:
+                    block = model.advance(interval, controller, float(wave[j]),
+                                          float(temperature[j]),
+                                          supply_impedance=float(impedance[j]))
+                else:
+                    block = model.advance(interval, controller, float(self._pressure[j]),
+                                          float(self._temperature[j]))
                 draws[j] = (block.totals_end.supply_mass - block.totals_start.supply_mass) \
                     / interval
                 if block.events:
                     self.records[tracker.unit_name].extend(tracker.feed(block.events))
             supply_block = self.supply.advance(interval, draws)
             self._last_supply_block = supply_block
-            self._pressure, self._temperature = self.filter.update(
-                supply_block.valve_inlet_pressure[:, -1],
-                supply_block.valve_inlet_temperature[:, -1], interval)
+            if line:
+                self._pressure = supply_block.valve_inlet_pressure[:, -1].copy()
+                self._temperature = supply_block.valve_inlet_temperature[:, -1].copy()
+            else:
+                self._pressure, self._temperature = self.filter.update(
+                    supply_block.valve_inlet_pressure[:, -1],
+                    supply_block.valve_inlet_temperature[:, -1], interval)
             self._blocks += 1
             if self._blocks % self._history_every == 0:
                 self._history_time.append(self.time)

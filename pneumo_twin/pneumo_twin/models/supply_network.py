@@ -40,6 +40,7 @@ import numpy as np
 
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.parameters import Ambient, Machine
+from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
 from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
                                            DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
                                            DEFAULT_TIME_STEP, PipeNetwork)
@@ -199,6 +200,7 @@ class SupplyNetwork:
         p0 = regulator.set_pressure if initial_pressure is None else initial_pressure
         self.machine_name = machine.name
         self.unit_names = tuple(unit.name for unit in machine.units)
+        self._units = tuple(machine.units)
         self.distribution_pressure = float(distribution_pressure)
         net = PipeNetwork(time_step, cfl_max=cfl_max, design_mach=design_mach,
                           artificial_viscosity=artificial_viscosity)
@@ -259,6 +261,17 @@ class SupplyNetwork:
                              else [0.0] * len(self.unit_names), 1)[0]
         states = [self.network.end_face_state(name, "right", draws) for name in self._pipe_names]
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def line_coupling_state(self):
+        """Per unit ``(wave pressure [Pa], temperature [K], impedance [Pa s/kg])`` at its valve
+        inlet: the pipe-end state at zero draw (the wave arriving along the supply pipe alone)
+        and the pipe's characteristic impedance Z = a / A there, so that the valve inlet sees
+        ``p_s = p_w - Z q`` (``physics.components.line_coupled_supply_flow``)."""
+        pressure, temperature = self.valve_inlet_state()
+        areas = np.array([math.pi / 4.0 * unit.supply_pipe.inner_diameter ** 2
+                          for unit in self._units])
+        speed = np.sqrt(HEAT_CAPACITY_RATIO * GAS_CONSTANT * temperature)
+        return pressure, temperature, speed / areas
 
     def vessel_state(self):
         """``(pressure [Pa], temperature [K], mass [kg])`` of the vessel."""
@@ -359,6 +372,11 @@ class IdealSupply:
         """``(pressure [Pa], temperature [K])`` arrays at the valve inlets: p_s and T_s."""
         n = len(self.unit_names)
         return np.full(n, self.supply_pressure), np.full(n, self.supply_temperature)
+
+    def line_coupling_state(self):
+        """``(p_s [Pa], T_s [K], zero impedance)`` per unit: the ideal supply holds p_s."""
+        pressure, temperature = self.valve_inlet_state()
+        return pressure, temperature, np.zeros(len(self.unit_names))
 
     def advance(self, duration, unit_mass_flows):
         """Advance by ``duration``; see ``SupplyNetwork.advance``."""

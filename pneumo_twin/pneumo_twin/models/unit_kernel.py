@@ -37,7 +37,8 @@ import numpy as np
 from numba import njit
 
 from pneumo_twin.physics.chamber import _chamber_wall_area
-from pneumo_twin.physics.components import _directional_way_flow, _throttle_valve_flow
+from pneumo_twin.physics.components import (_directional_way_flow, _line_coupled_supply_flow,
+                                            _throttle_valve_flow)
 from pneumo_twin.physics.constants import (GAS_CONSTANT, HEAT_CAPACITY_RATIO,
                                            ISOBARIC_HEAT_CAPACITY, ISOCHORIC_HEAT_CAPACITY)
 from pneumo_twin.physics.piston import _force_window_weight, _friction_force
@@ -115,7 +116,8 @@ I_VALVE_COMMAND = 0
 I_SUPPLY_PRESSURE = 1
 I_SUPPLY_TEMPERATURE = 2
 I_EXTERNAL_FORCE = 3         # block-held external force [N], positive opposing the forward motion
-N_INPUTS = 4
+I_SUPPLY_IMPEDANCE = 4       # Z of the supply line [Pa s/kg]: p_s = p_(I_SUPPLY_PRESSURE) - Z q
+N_INPUTS = 5
 
 # Mode slots (int64): contact (-1 rear, 0 free, +1 front).
 M_CONTACT = 0
@@ -195,10 +197,16 @@ def _side_rates(mass_chamber, energy_chamber, mass_pipe, energy_pipe, chamber_vo
         parameters[check], parameters[check + 1], parameters[check + 2], parameters[check + 3],
         parameters[orifice], parameters[orifice + 1], parameters[orifice + 2], gap,
         parameters[P_ORIFICE_IN_PARALLEL] != 0.0)
-    valve_flow, valve_temperature = _directional_way_flow(
-        is_supplied, inputs[I_SUPPLY_PRESSURE], inputs[I_SUPPLY_TEMPERATURE], pipe_pressure,
-        pipe_temperature, ambient_pressure, ambient_temperature, parameters[P_VALVE],
-        parameters[P_VALVE + 1], parameters[P_VALVE + 2], gap)
+    if is_supplied and inputs[I_SUPPLY_IMPEDANCE] > 0.0:
+        valve_flow, valve_temperature, _ = _line_coupled_supply_flow(
+            inputs[I_SUPPLY_PRESSURE], inputs[I_SUPPLY_IMPEDANCE], inputs[I_SUPPLY_TEMPERATURE],
+            pipe_pressure, pipe_temperature, parameters[P_VALVE], parameters[P_VALVE + 1],
+            parameters[P_VALVE + 2], gap)
+    else:
+        valve_flow, valve_temperature = _directional_way_flow(
+            is_supplied, inputs[I_SUPPLY_PRESSURE], inputs[I_SUPPLY_TEMPERATURE],
+            pipe_pressure, pipe_temperature, ambient_pressure, ambient_temperature,
+            parameters[P_VALVE], parameters[P_VALVE + 1], parameters[P_VALVE + 2], gap)
     chamber_mass_rate = throttle_flow
     pipe_mass_rate = valve_flow - throttle_flow
     chamber_enthalpy = _CP * throttle_temperature * throttle_flow

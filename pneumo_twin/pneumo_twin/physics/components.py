@@ -6,6 +6,8 @@ Offers:
 - ``directional_valve_way_flow``: one 3/2 way of the 5/2 directional valve (paper Eq. 13).
 - ``five_two_valve_flows``: the 5/2 valve as two 3/2 ways, side alpha supplied when u > 0,
   side beta when u <= 0.
+- ``line_coupled_supply_flow``: the supply way fed by a pipe line seen as a wave pressure and
+  a characteristic impedance, p_s = p_w - Z q (transmission-line coupling).
 
 Sign conventions: a throttle flow is positive into the chamber; a directional-valve flow is
 positive into the pipe (from the supply or, under suction, from the atmosphere). All pressures
@@ -17,7 +19,10 @@ from numba import njit
 from pneumo_twin.physics.valve_flow import (LAMINAR_RATIO_GAP, _mass_flow, _signed_mass_flow,
                                             check_valve_way)
 
-__all__ = ["throttle_valve_flow", "directional_valve_way_flow", "five_two_valve_flows"]
+__all__ = ["throttle_valve_flow", "directional_valve_way_flow", "five_two_valve_flows",
+           "line_coupled_supply_flow"]
+
+_MIN_SUPPLY_FRACTION = 1e-3     # p_s is kept above this fraction of the wave pressure
 
 
 @njit(cache=True)
@@ -50,6 +55,91 @@ def _directional_way_flow(is_supplied, supply_pressure, supply_temperature, pipe
     return _signed_mass_flow(ambient_pressure, ambient_temperature, pipe_pressure,
                              pipe_temperature, conductance, critical_ratio, subsonic_index, 0.0,
                              laminar_ratio_gap)
+
+
+@njit(cache=True)
+def _line_coupled_supply_flow(wave_pressure, impedance, supply_temperature, pipe_pressure,
+                              pipe_temperature, conductance, critical_ratio, subsonic_index,
+                              laminar_ratio_gap):
+    """(q, T, p_s) of the supply way with p_s = p_w - Z q: the root of q - f(p_w - Z q) by the
+    Illinois method, bracketed by 0 and f(p_w) (f increases with p_s, so the root is unique)."""
+    floor = _MIN_SUPPLY_FRACTION * wave_pressure
+    flow_at_wave, temperature = _signed_mass_flow(
+        wave_pressure, supply_temperature, pipe_pressure, pipe_temperature, conductance,
+        critical_ratio, subsonic_index, 0.0, laminar_ratio_gap)
+    if impedance <= 0.0 or flow_at_wave == 0.0:
+        return flow_at_wave, temperature, wave_pressure
+    low, high = 0.0, flow_at_wave
+    residual_low = -flow_at_wave                      # q = 0: p_s = p_w
+    supply = max(wave_pressure - impedance * high, floor)
+    flow, temperature = _signed_mass_flow(supply, supply_temperature, pipe_pressure,
+                                          pipe_temperature, conductance, critical_ratio,
+                                          subsonic_index, 0.0, laminar_ratio_gap)
+    residual_high = high - flow
+    tolerance = 4.0 * 2.220446049250313e-16 * abs(flow_at_wave)
+    for _ in range(100):
+        if residual_high == 0.0 or abs(high - low) <= tolerance:
+            break
+        trial = high - residual_high * (high - low) / (residual_high - residual_low)
+        supply = max(wave_pressure - impedance * trial, floor)
+        flow, temperature = _signed_mass_flow(supply, supply_temperature, pipe_pressure,
+                                              pipe_temperature, conductance, critical_ratio,
+                                              subsonic_index, 0.0, laminar_ratio_gap)
+        residual = trial - flow
+        if residual * residual_high < 0.0:
+            low, residual_low = high, residual_high
+        else:
+            residual_low *= 0.5
+        high, residual_high = trial, residual
+    supply = max(wave_pressure - impedance * high, floor)
+    flow, temperature = _signed_mass_flow(supply, supply_temperature, pipe_pressure,
+                                          pipe_temperature, conductance, critical_ratio,
+                                          subsonic_index, 0.0, laminar_ratio_gap)
+    return flow, temperature, supply
+
+
+def line_coupled_supply_flow(wave_pressure, impedance, supply_temperature, pipe_pressure,
+                             pipe_temperature, sonic_conductance, critical_pressure_ratio,
+                             subsonic_index=0.5, laminar_ratio_gap=LAMINAR_RATIO_GAP):
+    """Supply way of the directional valve fed by a pipe line (transmission-line coupling).
+
+    The supply pipe's end is seen as its incoming wave and its characteristic impedance: the
+    valve-inlet pressure is ``p_s = p_w - Z q`` (linearised simple-wave relation at the pipe
+    end, ``dp = -rho a du`` with ``u = q / (rho A)``, so ``Z = a / A``), and the supply-way flow
+    of Eq. 13, ``q = f(p_s)``, is solved together with it.
+
+    Parameters
+    ----------
+    wave_pressure : float
+        p_w: the pipe-end pressure at zero draw, from the wave arriving along the pipe,
+        absolute [Pa].
+    impedance : float
+        Z = a / A of the supply pipe [Pa s/kg], >= 0 (0: p_s = p_w held, the ideal supply).
+    supply_temperature : float
+        T_s [K].
+    pipe_pressure, pipe_temperature : float
+        Pipe of the supplied side, absolute [Pa] and [K].
+    sonic_conductance, critical_pressure_ratio, subsonic_index : float
+        The way's ISO 6358 parameters C [m^3/(s Pa)], b [-], m [-].
+    laminar_ratio_gap : float
+        Width of the laminar branch of the flow function [-].
+
+    Returns
+    -------
+    mass_flow : float
+        q into the pipe [kg/s] (negative: back to the supply).
+    flow_temperature : float
+        T_s for an inflow, the pipe's temperature for a back-flow [K].
+    supply_pressure : float
+        p_s = p_w - Z q at the valve inlet, absolute [Pa].
+    """
+    check_valve_way("directional_valve", sonic_conductance, critical_pressure_ratio,
+                    subsonic_index)
+    flow, temperature, supply = _line_coupled_supply_flow(
+        float(wave_pressure), float(impedance), float(supply_temperature),
+        float(pipe_pressure), float(pipe_temperature), float(sonic_conductance),
+        float(critical_pressure_ratio), float(subsonic_index), float(laminar_ratio_gap))
+    return float(flow), float(temperature), float(supply)
 
 
 def throttle_valve_flow(pipe_pressure, pipe_temperature, chamber_pressure, chamber_temperature,

@@ -82,8 +82,9 @@ import numpy as np
 
 from pneumo_twin import __version__
 from pneumo_twin.errors import DomainError, SimulationError
-from pneumo_twin.models.machine import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
-                                        MachineCoSimulation, supply_time_step)
+from pneumo_twin.models.machine import (DEFAULT_COUPLING, DEFAULT_COUPLING_INTERVAL,
+                                        DEFAULT_SUPPLY_FILTER_TIME, MachineCoSimulation,
+                                        supply_time_step)
 from pneumo_twin.models.paper_cases import LOAD_CASES, CaseCycle, case_cycles, case_units
 from pneumo_twin.models.parameters import Plant
 from pneumo_twin.physics.energy import ACCOUNTINGS
@@ -218,10 +219,12 @@ class ExtendedSpec:
     grid_spacing : float
         Pipe cell width [m]; the time step is :func:`~pneumo_twin.models.machine.supply_time_step`
         (Courant 1 at 560 m/s, a divisor of the coupling interval).
-    coupling_interval : float
-        Coupling block [s].
+    coupling : {"line", "filter"}
+        The co-simulation's coupling (:data:`~pneumo_twin.models.machine.COUPLINGS`).
+    coupling_interval : float, optional
+        Coupling block [s]; default the coupling's (1 ms line, 2 ms filter).
     supply_filter_time : float
-        Time constant of the valve-inlet pressure filter of the coupling [s].
+        Time constant of the valve-inlet pressure filter of the ``filter`` coupling [s].
     cycle_tolerance : float
         Periodicity tolerance on the per-cycle air mass [-].
     min_cycles, max_cycles : int
@@ -235,7 +238,8 @@ class ExtendedSpec:
     label: str
     plant: Plant
     grid_spacing: float = PAPER_GRID_SPACING
-    coupling_interval: float = DEFAULT_COUPLING_INTERVAL
+    coupling: str = DEFAULT_COUPLING
+    coupling_interval: float | None = None
     supply_filter_time: float = DEFAULT_SUPPLY_FILTER_TIME
     cycle_tolerance: float = CYCLE_TOLERANCE
     min_cycles: int = MIN_CYCLES
@@ -251,7 +255,7 @@ class ExtendedSpec:
     def canonical(self):
         """What the run depends on, as plain JSON types (compressor and tariff left out)."""
         document = {key: getattr(self, key) for key in (
-            "label", "grid_spacing", "coupling_interval", "supply_filter_time",
+            "label", "grid_spacing", "coupling", "coupling_interval", "supply_filter_time",
             "cycle_tolerance", "min_cycles", "max_cycles", "relative_tolerance", "trace")}
         document["machine"] = dataclasses.asdict(self.machine)
         document["ambient"] = dataclasses.asdict(self.plant.ambient)
@@ -409,7 +413,8 @@ def simulate_extended(spec):
         raise DomainError("spec.plant.machines[0].units", len(machine.units), "one unit")
     simulation = MachineCoSimulation(
         spec.plant, machine, units=machine.units, grid_spacing=spec.grid_spacing,
-        coupling_interval=spec.coupling_interval, supply_filter_time=spec.supply_filter_time,
+        coupling=spec.coupling, coupling_interval=spec.coupling_interval,
+        supply_filter_time=spec.supply_filter_time,
         relative_tolerance=spec.relative_tolerance)
     recorder = _RecordingSupply(simulation.supply)
     simulation.supply = recorder
@@ -419,7 +424,7 @@ def simulate_extended(spec):
     interval = simulation.coupling_interval
     state = model.state
     vessel = recorder.vessel_pressure()
-    samples = [(0.0, state[4], state[1], state[7], float(simulation.filter.pressure[0]),
+    samples = [(0.0, state[4], state[1], state[7], float(simulation.supply_pressure[0]),
                 vessel, 0.0)]
     records = simulation.records[name]
     seen, change, periodic = 0, math.inf, False
@@ -429,7 +434,7 @@ def simulate_extended(spec):
         state = model.state
         supply_mass = model.totals.supply_mass
         samples.append((simulation.time, state[4], state[1], state[7],
-                        float(simulation.filter.pressure[0]), recorder.vessel_pressure(),
+                        float(simulation.supply_pressure[0]), recorder.vessel_pressure(),
                         (supply_mass - previous_supply) / interval))
         previous_supply = supply_mass
         if len(records) != seen:
@@ -502,6 +507,7 @@ def simulate_extended(spec):
         "grid_spacing": spec.grid_spacing, "time_step": result.supply_time_step,
         "coupling_interval": result.coupling_interval,
         "supply_filter_time": result.supply_filter_time,
+        "coupling": spec.coupling,
         "supply_model": machine.supply_model,
         "cells": int(getattr(recorder, "cell_count", 0)),
         "duration": result.duration,
@@ -777,6 +783,7 @@ def comparison_row(cycle, extended, dtva, *, accounting, specific_energy, supply
         "mass_balance_error_kg": extended["mass_balance_error"],
         "grid_spacing_m": extended["grid_spacing"], "time_step_s": extended["time_step"],
         "supply_filter_time_s": extended["supply_filter_time"],
+        "coupling": extended.get("coupling", "filter"),
         "coupling_interval_s": extended["coupling_interval"],
         "cached": bool(extended.get("cached", False)),
         "elapsed_s": extended["elapsed"],
@@ -1130,6 +1137,8 @@ def filter_study(plant, cases=EXTENDED_CASES, filter_times=FILTER_STUDY_TIMES, *
         specific_energy = specific_energy_of(plant)
     built = [(cycle, tau, spec) for cycle in cycles for tau in filter_times
              for _, spec in extended_specs(plant, [cycle], grid_spacing=grid_spacing,
+                                           coupling="filter",
+                                           coupling_interval=DEFAULT_COUPLING_INTERVAL,
                                            supply_filter_time=float(tau),
                                            **options)]
     records, _ = run_extended([spec for *_, spec in built], cache_dir=cache_dir,
@@ -1271,9 +1280,10 @@ def supply_pressure_figure(rows, extended, path):
         t = np.asarray(trace["time"])
         ax.plot(raw_t, 1e-6 * np.asarray(trace["supply_pressure"]), color="#1f77b4",
                 linewidth=0.6, label="valve inlet (end of the 2.40 m x 8 mm supply pipe)")
-        ax.plot(t, 1e-6 * np.asarray(trace["supply_pressure_held"]), color="#d62728",
-                linewidth=1.8, label=f"held by the unit (filtered, "
-                                     f"{1e3 * record['supply_filter_time']:g} ms)")
+        if record.get("coupling", "filter") == "filter":
+            ax.plot(t, 1e-6 * np.asarray(trace["supply_pressure_held"]), color="#d62728",
+                    linewidth=1.8, label=f"held by the unit (filtered, "
+                                         f"{1e3 * record['supply_filter_time']:g} ms)")
         ax.plot(t, 1e-6 * np.asarray(trace["vessel_pressure"]), color="#2ca02c",
                 linewidth=1.2, linestyle="--", label="vessel (9.6 L)")
         ax.axhline(1e-6 * row["p_s_dtva_Pa"], color="0.2", linewidth=0.9, linestyle=":",
@@ -1297,7 +1307,9 @@ def supply_pressure_figure(rows, extended, path):
         _shade_forward(zoom, trace)
         held = 1e-6 * np.asarray(trace["supply_pressure_held"])
         vessel = 1e-6 * np.asarray(trace["vessel_pressure"])
-        zoom.plot(t, held, color="#d62728", linewidth=1.5, label="held by the unit")
+        zoom.plot(t, held, color="#d62728", linewidth=1.5,
+                  label="held by the unit" if extended[-1].get("coupling", "filter") == "filter"
+                  else "valve inlet, block ends")
         zoom.plot(t, vessel, color="#2ca02c", linewidth=1.1, linestyle="--", label="vessel")
         zoom.axhline(1e-6 * row["p_s_dtva_Pa"], color="0.2", linewidth=0.9, linestyle=":",
                      label="DTVA constant p_s")
@@ -1305,8 +1317,12 @@ def supply_pressure_figure(rows, extended, path):
         low, high = min(held.min(), vessel.min()), max(held.max(), vessel.max(),
                                                         1e-6 * row["p_s_dtva_Pa"])
         zoom.set_ylim(low - 0.3 * (high - low), high + 0.05 * (high - low))
-        zoom.set_title(f"{row['case']}, zoom: the pressure the unit held (the valve-inlet "
-                       f"pressure filtered) and the vessel pressure", fontsize=8.5)
+        filtered = extended[-1].get("coupling", "filter") == "filter"
+        held_what = ("the pressure the unit held (the valve-inlet pressure filtered)"
+                     if filtered else "the valve-inlet pressure at the end of each coupling "
+                                      "block (line coupling: the unit sees p_w - Z q)")
+        zoom.set_title(f"{row['case']}, zoom: {held_what} and the vessel pressure",
+                       fontsize=8.5)
         zoom.legend(fontsize=7.5, loc="lower right", ncol=3)
     zoom.set_ylabel("p [MPa, absolute]")
     zoom.grid(True, alpha=0.3)
