@@ -29,7 +29,7 @@ def plant():
 
 @pytest.fixture(scope="module")
 def assessment(plant):
-    return assess_plant(plant)
+    return assess_plant(plant, model="dtva")
 
 
 def test_energy_is_specific_energy_times_mass_and_below_steady_state(plant, assessment):
@@ -54,12 +54,44 @@ def test_plant_totals_are_sums_of_the_units(assessment):
 
 
 def test_paper_accounting_counts_the_chamber_beta_discharge(plant, assessment):
-    paper = assess_plant(dataclasses.replace(plant, accounting="chamber_beta_discharge"))
+    paper = assess_plant(dataclasses.replace(plant, accounting="chamber_beta_discharge"),
+                         model="dtva")
     for ours, theirs in zip(assessment.units, paper.units):
         assert theirs.air_mass == pytest.approx(ours.chamber_beta_discharge_mass, rel=1e-9)
         # Chamber beta discharges about half of what both sides draw at the supply port.
         assert 0.3 < theirs.air_mass / ours.supply_port_mass < 0.7
         assert theirs.energy_ratio <= 1.0 + 1e-6
+
+
+def test_extended_assessment_co_simulates_the_machine(plant, assessment):
+    from pneumo_twin.models.assessment import EXTENDED_CYCLES
+    from pneumo_twin.models.machine import simulate_machine
+
+    extended = assess_plant(plant)          # auto: the default machine has the extended supply
+    simulated = simulate_machine(plant, cycles=EXTENDED_CYCLES)
+    for ours, constant in zip(extended.units, assessment.units):
+        assert (ours.model, constant.model) == ("extended", "dtva")
+        # the steady-state method knows nothing of the supply dynamics
+        assert ours.steady_state_energy == constant.steady_state_energy
+        assert ours.time_ratio == constant.time_ratio
+        # what the co-simulation drew per cycle after the first, on a generous supply close
+        # to the constant p_s
+        records = simulated.cycles[ours.unit][1:EXTENDED_CYCLES]
+        assert ours.air_mass == pytest.approx(
+            np.mean([r.supply_port_mass for r in records]), rel=1e-12)
+        assert ours.air_mass == pytest.approx(constant.air_mass, rel=0.02)
+        assert ours.energy == pytest.approx(ours.specific_energy * ours.air_mass, rel=1e-12)
+
+
+def test_assessment_refuses_a_bad_model_or_an_incomplete_supply(plant):
+    from pneumo_twin.errors import DomainError
+
+    with pytest.raises(DomainError, match="model"):
+        assess_plant(plant, model="steady")
+    bare = dataclasses.replace(plant, machines=(dataclasses.replace(
+        plant.machines[0], supply_model="ideal", regulator=None),))
+    with pytest.raises(DomainError, match="regulator"):
+        assess_plant(bare, model="extended")
 
 
 def test_assess_command_json_has_the_documented_keys():

@@ -28,6 +28,10 @@ def add_arguments(parser):
     parser.add_argument("--format", choices=("table", "json", "csv"), default="table")
     parser.add_argument("--accounting", choices=("supply_port", "chamber_beta_discharge"),
                         help="override the plant's accounting of the air mass per cycle")
+    parser.add_argument("--model", choices=("auto", "dtva", "extended"), default="auto",
+                        help="supply model: each machine's supply_model (auto, the default), "
+                             "constant p_s (dtva), or the machine's regulator, pipes and "
+                             "vessel co-simulated (extended)")
 
 
 def _progress(done, total, label):
@@ -47,7 +51,7 @@ def run(args):
     if args.accounting:
         plant = dataclasses.replace(plant, accounting=args.accounting)
     try:
-        result = assess_plant(plant, progress=_progress)
+        result = assess_plant(plant, progress=_progress, model=args.model)
     except (DomainError, RecordError, SimulationError) as error:
         fail(error)
     if args.format == "json":
@@ -74,9 +78,13 @@ def run(args):
 
 
 def _print_table(plant, result):
+    models = {unit.machine: unit.model for unit in result.units}
+    described = {"dtva": "DTVA model (constant p_s)",
+                 "extended": "extended supply (regulator, pipes, vessel co-simulated)"}
     print(f"plant {plant.name}: e_m = {result.specific_energy / 1e3:.1f} kJ/kg at "
           f"p_d = {result.distribution_pressure / 1e5:.2f} bar abs; accounting "
-          f"{plant.accounting}; DTVA model (constant p_s per machine)")
+          f"{plant.accounting}; " + "; ".join(f"{name}: {described[model]}"
+                                             for name, model in models.items()))
     header = (f"{'unit':<20} {'case':>4} {'m_c [g]':>8} {'E_c [J]':>8} {'E_ss [J]':>9} "
               f"{'E_r':>6} {'tau_pb [s]':>10} {'t_r':>6} {'v_p [m/s]':>9} {'kWh/year':>9}")
     print(header)

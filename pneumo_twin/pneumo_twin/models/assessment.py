@@ -6,11 +6,18 @@ compressor's operating point (Eq. 30-31), the traditional steady-state E_ss, E_r
 tau_pbeta (Eq. 33) and t_r = t_d / tau_pbeta; then totals per machine and for the plant, and
 the projection over production hours.
 
-Offers: UnitAssessment, PlantAssessment, assess_unit, assess_plant.
+Offers: UnitAssessment, PlantAssessment, assess_unit, assess_machine_extended, assess_plant,
+MODELS, EXTENDED_CYCLES.
 
 Notes
 -----
-The supply of each unit is the machine's constant p_s (the paper's DTVA model, Section 3).
+Two supply models (``MODELS``). ``dtva``: each unit alone at the machine's constant p_s (the
+paper's DTVA model, Section 3). ``extended``: the whole machine co-simulated with its
+regulator, pipes and vessel (Section 4.2, :mod:`pneumo_twin.models.machine`, line coupling),
+so its units share and disturb one supply; the air mass of a unit is the mean over its cycles
+after the first (``EXTENDED_CYCLES``: units with different periods never repeat exactly).
+``auto`` takes each machine's ``supply_model``. E_ss, tau_pbeta and t_r are the same in both:
+the steady-state method knows nothing of the supply dynamics.
 Totals per cycle add one cycle of every unit; totals per hour and per year add each unit at its
 own cycle rate.
 """
@@ -19,12 +26,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from pneumo_twin.errors import DomainError
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.physics.energy import (EnergyProjection, cycle_energy, energy_ratio,
                                         project_energy_for, steady_state_air_mass,
                                         unit_time_ratio)
 
-__all__ = ["UnitAssessment", "PlantAssessment", "assess_unit", "assess_plant"]
+__all__ = ["UnitAssessment", "PlantAssessment", "assess_unit", "assess_machine_extended",
+           "assess_plant", "MODELS", "EXTENDED_CYCLES"]
+
+MODELS = ("auto", "dtva", "extended")
+"""Supply models of the assessment: each machine's own, constant p_s, or the Section 4.2
+supply."""
+
+EXTENDED_CYCLES = 4
+"""Cycles of every unit in an extended assessment; the first (from rest) is not counted."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +73,7 @@ class UnitAssessment:
     beta_orifice_conductance: float
     supply_pressure: float
     projection: EnergyProjection = field(repr=False)
+    model: str = "dtva"
 
     def as_dict(self):
         """The figures keyed ``name_unit`` (the ``pneumo-twin assess`` JSON keys)."""
@@ -81,6 +98,7 @@ class UnitAssessment:
             "residual_beta_pressure_Pa": self.residual_beta_pressure,
             "beta_orifice_conductance_m3_per_s_Pa": self.beta_orifice_conductance,
             "supply_pressure_Pa": self.supply_pressure,
+            "supply_model": self.model,
         }
         projection = self.projection.as_dict()
         out.update({key: value for key, value in projection.items()
@@ -145,11 +163,70 @@ def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
             return simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure,
                                        supply_temperature=supply_temperature)
 
+    result = simulate(unit, plant.ambient, machine.supply_pressure, machine.supply_temperature)
+    return _assessment(
+        plant, machine, unit, result.unit, specific_energy, model="dtva",
+        supply_port_mass=result.supply_mass, chamber_mass=result.chamber_beta_discharged_mass,
+        period=result.period, forward_motion_time=result.forward_motion_time,
+        backward_motion_time=result.backward_motion_time,
+        max_forward_velocity=result.max_forward_velocity,
+        residual_beta_pressure=result.residual_chamber_pressure_beta)
+
+
+def assess_machine_extended(plant, machine, specific_energy, *, cycles=EXTENDED_CYCLES):
+    """Assess every unit of ``machine`` with its Section 4.2 supply, co-simulated as a whole.
+
+    Parameters
+    ----------
+    plant, machine : Plant, Machine
+        The parameter sets; the machine needs its ``regulator``, ``inlet_pipe``, ``vessel``
+        and every unit's ``supply_pipe``.
+    specific_energy : float
+        e_m at the compressor's operating point [J/kg] (Eq. 30).
+    cycles : int
+        Cycles of every unit, >= 2; the masses, times and velocities are the means over the
+        cycles after the first.
+
+    Returns
+    -------
+    list of UnitAssessment
+        In the machine's unit order, ``model = "extended"``.
+
+    Raises
+    ------
+    DomainError
+        A machine without the extended supply's parts (naming the missing key).
+    """
+    import numpy as np
+
+    from pneumo_twin.models.machine import MachineCoSimulation
+
+    if int(cycles) < 2:
+        raise DomainError("cycles", cycles, ">= 2")
+    simulation = MachineCoSimulation(plant, machine, supply_model="extended")
+    result = simulation.run(cycles=int(cycles))
+    out = []
+    for unit, resolved in zip(machine.units, simulation.units):
+        records = result.cycles[unit.name][1:int(cycles)]
+
+        def mean(name):
+            return float(np.mean([getattr(record, name) for record in records]))
+        out.append(_assessment(
+            plant, machine, unit, resolved, specific_energy, model="extended",
+            supply_port_mass=mean("supply_port_mass"),
+            chamber_mass=mean("chamber_beta_discharge_mass"), period=mean("period"),
+            forward_motion_time=mean("forward_motion_time"),
+            backward_motion_time=mean("backward_motion_time"),
+            max_forward_velocity=mean("max_forward_velocity"),
+            residual_beta_pressure=mean("residual_beta_pressure")))
+    return out
+
+
+def _assessment(plant, machine, unit, resolved, specific_energy, *, model, supply_port_mass,
+                chamber_mass, period, forward_motion_time, backward_motion_time,
+                max_forward_velocity, residual_beta_pressure):
+    """The UnitAssessment of one unit's cycle figures (Eq. 30-33; E_ss at the nominal p_s)."""
     ambient = plant.ambient
-    result = simulate(unit, ambient, machine.supply_pressure, machine.supply_temperature)
-    resolved = result.unit
-    supply_port_mass = result.supply_mass
-    chamber_mass = result.chamber_beta_discharged_mass
     air_mass = chamber_mass if plant.accounting == "chamber_beta_discharge" else supply_port_mass
     temperature = ambient.temperature
     steady_mass = steady_state_air_mass(resolved, machine.supply_pressure, ambient.pressure,
@@ -164,16 +241,15 @@ def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
         chamber_beta_discharge_mass=chamber_mass, specific_energy=specific_energy,
         energy=energy, steady_state_mass=steady_mass, steady_state_energy=steady_energy,
         energy_ratio=energy_ratio(energy, steady_energy), tau_pbeta=tau, time_ratio=t_r,
-        period=result.period, forward_motion_time=result.forward_motion_time,
-        backward_motion_time=result.backward_motion_time,
-        max_forward_velocity=result.max_forward_velocity,
+        period=period, forward_motion_time=forward_motion_time,
+        backward_motion_time=backward_motion_time, max_forward_velocity=max_forward_velocity,
         forward_velocity_target=unit.work_cycle.forward_velocity_target,
-        residual_beta_pressure=result.residual_chamber_pressure_beta,
-        beta_orifice_conductance=orifice, supply_pressure=machine.supply_pressure,
-        projection=project_energy_for(energy, result.period, plant.operation, plant.tariff))
+        residual_beta_pressure=residual_beta_pressure, beta_orifice_conductance=orifice,
+        supply_pressure=machine.supply_pressure, model=model,
+        projection=project_energy_for(energy, period, plant.operation, plant.tariff))
 
 
-def assess_plant(plant, *, progress=None):
+def assess_plant(plant, *, progress=None, model="auto"):
     """Assess every unit of ``plant``.
 
     Parameters
@@ -181,7 +257,10 @@ def assess_plant(plant, *, progress=None):
     plant : Plant
         A validated plant (relative record paths already resolved by the loader).
     progress : callable, optional
-        ``progress(done, total, label)`` called before each unit and at the end.
+        ``progress(done, total, label)`` called before each unit (each extended machine) and
+        at the end.
+    model : {"auto", "dtva", "extended"}
+        Supply model (``MODELS``); ``auto``: each machine's ``supply_model``.
 
     Returns
     -------
@@ -192,15 +271,26 @@ def assess_plant(plant, *, progress=None):
     DomainError, RecordError
         When the compressor's record cannot be analysed or p_d lies outside its range.
     """
+    if model not in MODELS:
+        raise DomainError("model", model, "one of " + ", ".join(MODELS))
     specific_energy = plant_specific_energy(plant)
-    pairs = plant.units()
+    total = len(plant.units())
     assessments = []
-    for index, (machine, unit) in enumerate(pairs):
-        if progress:
-            progress(index, len(pairs), f"{machine.name}/{unit.name}")
-        assessments.append(assess_unit(plant, machine, unit, specific_energy))
+    for machine in plant.machines:
+        extended = model == "extended" or (model == "auto"
+                                           and machine.supply_model == "extended")
+        if extended:
+            if progress:
+                progress(len(assessments), total, f"{machine.name}: {len(machine.units)} "
+                                                  "units with the extended supply")
+            assessments.extend(assess_machine_extended(plant, machine, specific_energy))
+            continue
+        for unit in machine.units:
+            if progress:
+                progress(len(assessments), total, f"{machine.name}/{unit.name}")
+            assessments.append(assess_unit(plant, machine, unit, specific_energy))
     if progress:
-        progress(len(pairs), len(pairs), "done")
+        progress(total, total, "done")
     return PlantAssessment(plant=plant.name, units=tuple(assessments),
                            specific_energy=specific_energy,
                            distribution_pressure=plant.distribution_pressure)
