@@ -3,16 +3,70 @@
 scripts/setup runs it, so the first node, command or test on a fresh machine loads the compiled
 kernels (about 1 s) instead of compiling them (15-25 s per process, which several node
 processes starting together would each pay).
+
+numba checks a cached function against its own source file only, not against the functions it
+calls in other modules: after an edit of ``physics/valve_flow.py`` alone, the cached unit kernel
+would still run the old flow function. So the warm-up first compares a digest of every source
+file of the kernels' packages with the one stored beside the cache, and clears the cache of
+those packages when it differs (``clear_stale_kernel_cache``).
 """
 
+import hashlib
 import time
+from pathlib import Path
 
-__all__ = ["warm_up"]
+__all__ = ["warm_up", "clear_stale_kernel_cache", "KERNEL_PACKAGES"]
+
+KERNEL_PACKAGES = ("physics", "models")
+"""Subpackages whose modules hold numba kernels or what they call."""
+
+_STAMP = "numba-sources.sha256"
+
+
+def _sources_digest(root):
+    digest = hashlib.sha256()
+    for package in KERNEL_PACKAGES:
+        for path in sorted((root / package).glob("*.py")):
+            digest.update(f"{package}/{path.name}\0".encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def clear_stale_kernel_cache(root=None):
+    """Clear numba's cache of ``KERNEL_PACKAGES`` when their sources changed since the last call.
+
+    Parameters
+    ----------
+    root : path, optional
+        The ``pneumo_twin`` package directory (default: this one).
+
+    Returns
+    -------
+    int
+        Cache files removed (0 when the sources are the ones the cache was built from).
+    """
+    root = Path(__file__).resolve().parent if root is None else Path(root)
+    digest = _sources_digest(root)
+    stamp = root / "__pycache__" / _STAMP
+    if stamp.exists() and stamp.read_text().strip() == digest:
+        return 0
+    removed = 0
+    for package in KERNEL_PACKAGES:
+        for pattern in ("*.nbi", "*.nbc"):
+            for path in (root / package / "__pycache__").glob(pattern):
+                path.unlink(missing_ok=True)
+                removed += 1
+    stamp.parent.mkdir(exist_ok=True)
+    stamp.write_text(digest + "\n")
+    return removed
 
 
 def warm_up():
     """Run the actuation-unit and supply-network kernels briefly; return the seconds taken."""
     start = time.perf_counter()
+    cleared = clear_stale_kernel_cache()
+    if cleared:
+        print(f"kernel sources changed: {cleared} numba cache files cleared", flush=True)
     from pneumo_twin.config import default_config_path, load_plant
     from pneumo_twin.models.actuation_unit import ActuationUnitModel
     from pneumo_twin.models.supply_network import build_supply
