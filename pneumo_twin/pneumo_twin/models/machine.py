@@ -673,18 +673,18 @@ class MachineCoSimulation:
         interval = self.coupling_interval
         draws = np.zeros(len(self.models))
         line = self.coupling == "line"
+        held_impedance = np.zeros(len(self.models))
         for _ in range(blocks):
-            if line:
-                wave, temperature, impedance = self.supply.line_coupling_state()
+            if line:    # the pipes' incoming waves, p_s = p_w - Z q
+                pressure, temperature, impedance = self.supply.line_coupling_state()
+            else:       # the filtered valve-inlet pressure, held
+                pressure, temperature, impedance = (self._pressure, self._temperature,
+                                                    held_impedance)
             for j, (model, controller, tracker) in enumerate(
                     zip(self.models, self.controllers, self.trackers)):
-                if line:
-                    block = model.advance(interval, controller, float(wave[j]),
-                                          float(temperature[j]),
-                                          supply_impedance=float(impedance[j]))
-                else:
-                    block = model.advance(interval, controller, float(self._pressure[j]),
-                                          float(self._temperature[j]))
+                block = model.advance(interval, controller, float(pressure[j]),
+                                      float(temperature[j]),
+                                      supply_impedance=float(impedance[j]))
                 draws[j] = (block.totals_end.supply_mass - block.totals_start.supply_mass) \
                     / interval
                 if block.events:
