@@ -137,38 +137,14 @@ def _recover(args):
     return 0
 
 
-def _specific_energy(args):
-    import numpy as np
-
-    if args.specific_energy is not None:
-        if args.config:
-            fail("give CONFIG or --specific-energy, not both")
-        e_m = args.specific_energy
-        if not (np.isfinite(e_m) and e_m > 0):
-            fail(f"--specific-energy = {e_m:g}: must be > 0 J/kg")
-        return e_m, "--specific-energy"
-    from pneumo_twin.commands.common import load_plant_or_exit
-    from pneumo_twin.config import default_config_path
-    from pneumo_twin.errors import DomainError
-    from pneumo_twin.models.measured import plant_specific_energy
-    from pneumo_twin.records import RecordError
-
-    plant = load_plant_or_exit(args.config)
-    config = Path(args.config) if args.config else default_config_path()
-    try:
-        e_m = plant_specific_energy(plant, config.parent)
-    except (RecordError, DomainError) as error:
-        fail(f"{config}: plant.compressor.specific_power: {error}")
-    return e_m, (f"{config}: compressor {plant.compressor.name} at p_d = "
-                 f"{plant.distribution_pressure:g} Pa abs")
-
-
 def _report(args):
     import numpy as np
 
     from pneumo_twin.bag.report import cycle_report
 
-    e_m, source = _specific_energy(args)
+    from pneumo_twin.commands.common import specific_energy_or_exit
+
+    e_m, source, _ = specific_energy_or_exit(args.config, args.specific_energy)
     reader = _reader(args.bag)
     units, skipped = cycle_report(reader)
     _warn(reader.problems)

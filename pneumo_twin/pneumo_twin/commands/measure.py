@@ -9,15 +9,12 @@ also gives the operating hours and the tariff.
 """
 
 import json
-from pathlib import Path
 
 import numpy as np
 
-from pneumo_twin.commands.common import fail, load_plant_or_exit
-from pneumo_twin.config import default_config_path
+from pneumo_twin.commands.common import fail, specific_energy_or_exit
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.measured import measure_record, plant_specific_energy
-from pneumo_twin.physics.energy import project_energy, project_energy_for
+from pneumo_twin.models.measured import measure_record
 from pneumo_twin.records import RecordError
 
 __all__ = ["add_arguments", "run"]
@@ -37,30 +34,8 @@ def add_arguments(parser):
     parser.add_argument("--format", choices=("table", "json", "csv"), default="table")
 
 
-def _specific_energy(args):
-    """(e_m [J/kg], where it comes from, projection function)."""
-    if args.specific_energy is not None:
-        if args.config:
-            fail("give CONFIG or --specific-energy, not both")
-        e_m = args.specific_energy
-        if not (np.isfinite(e_m) and e_m > 0):
-            fail(f"--specific-energy = {e_m:g}: must be > 0 J/kg")
-        return e_m, "--specific-energy", lambda energy, period: project_energy(
-            energy, cycle_period=period)
-    plant = load_plant_or_exit(args.config)
-    config = Path(args.config) if args.config else default_config_path()
-    try:
-        e_m = plant_specific_energy(plant, config.parent)
-    except (RecordError, DomainError) as error:
-        fail(f"{config}: plant.compressor.specific_power: {error}")
-    source = (f"{config}: compressor {plant.compressor.name} at p_d = "
-              f"{plant.distribution_pressure:g} Pa abs")
-    return e_m, source, lambda energy, period: project_energy_for(
-        energy, period, plant.operation, plant.tariff)
-
-
 def run(args):
-    e_m, source, project = _specific_energy(args)
+    e_m, source, project = specific_energy_or_exit(args.config, args.specific_energy)
     try:
         cycles = measure_record(args.record, threshold=args.threshold)
     except (RecordError, DomainError) as error:
