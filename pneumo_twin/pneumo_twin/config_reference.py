@@ -8,7 +8,6 @@ import dataclasses
 import typing
 
 from pneumo_twin.config import _field_kind
-from pneumo_twin.models import parameters
 from pneumo_twin.models.parameters import Plant, range_text
 
 __all__ = ["reference_markdown"]

@@ -1,7 +1,5 @@
 """Vessel filling: the isothermal and adiabatic limits bound the stored mass."""
 
-import math
-
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
