@@ -196,15 +196,10 @@ def _report(args):
 
 
 def main(argv=None):
-    """``python -m pneumo_twin.commands.bag ACTION ...``: the subcommand on its own."""
-    import argparse
+    """``python -m pneumo_twin.commands.bag ...``: the same as ``pneumo-twin bag ...``."""
+    from pneumo_twin.cli import main as cli_main
 
-    parser = argparse.ArgumentParser(prog="pneumo-twin bag", description=__doc__.split("\n")[0])
-    add_arguments(parser)
-    try:
-        return int(run(parser.parse_args(argv)) or 0)
-    except KeyboardInterrupt:
-        return 130
+    return cli_main(["bag", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

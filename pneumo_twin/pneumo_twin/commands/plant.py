@@ -1056,13 +1056,10 @@ def run(args):
 
 
 def main(argv=None):
-    """``python -m pneumo_twin.commands.plant``: the same as ``pneumo-twin plant``."""
-    import argparse
+    """``python -m pneumo_twin.commands.plant ...``: the same as ``pneumo-twin plant ...``."""
+    from pneumo_twin.cli import main as cli_main
 
-    parser = argparse.ArgumentParser(prog="pneumo-twin plant",
-                                     description="start a whole plant twin")
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
+    return cli_main(["plant", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -219,16 +219,10 @@ def _play(reader, publishers, start_ns, rate, window, context):
 
 
 def main(argv=None):
-    """``python -m pneumo_twin.commands.replay BAG ...``: the subcommand on its own."""
-    import argparse
+    """``python -m pneumo_twin.commands.replay ...``: the same as ``pneumo-twin replay ...``."""
+    from pneumo_twin.cli import main as cli_main
 
-    parser = argparse.ArgumentParser(prog="pneumo-twin replay",
-                                     description=__doc__.split("\n")[0])
-    add_arguments(parser)
-    try:
-        return int(run(parser.parse_args(argv)) or 0)
-    except KeyboardInterrupt:
-        return 130
+    return cli_main(["replay", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

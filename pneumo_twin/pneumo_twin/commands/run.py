@@ -51,12 +51,10 @@ def run(args):
 
 
 def main(argv=None):
-    """``python -m pneumo_twin.commands.run``: the same as ``pneumo-twin run``."""
-    import argparse
+    """``python -m pneumo_twin.commands.run ...``: the same as ``pneumo-twin run ...``."""
+    from pneumo_twin.cli import main as cli_main
 
-    parser = argparse.ArgumentParser(prog="pneumo-twin run", description=__doc__.splitlines()[0])
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
+    return cli_main(["run", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":
