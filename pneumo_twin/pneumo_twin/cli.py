@@ -1,17 +1,10 @@
 """The ``pneumo-twin`` command.
 
 Subcommands are registered from the ``SUBCOMMANDS`` table. Adding one is one
-line there, pointing at the functions that implement it::
+line there; ``command(name, help)`` points at ``pneumo_twin.commands.<name>``::
 
-    Subcommand("run", "the main job: the default plant's ROS twin for ~20 s, live energy table, "
-               "report", run="pneumo_twin.commands.run:run",
-               add_arguments="pneumo_twin.commands.run:add_arguments"),
-    Subcommand("plant", "start a whole plant twin over ROS 2 (one process, or one per node)",
-               run="pneumo_twin.commands.plant:run",
-               add_arguments="pneumo_twin.commands.plant:add_arguments"),
-    Subcommand("assess", "assess a plant configuration",
-               run="pneumo_twin.assess:run",
-               add_arguments="pneumo_twin.assess:add_arguments"),
+    command("assess", "electrical energy per cycle of every actuation unit (offline model)"),
+    Subcommand("version", "print the version", run=_version),    # any callables
 
 ``add_arguments(parser)`` adds the subcommand's options to its argparse
 parser; ``run(args) -> int`` does the work and returns the exit code. Both may
@@ -54,41 +47,28 @@ def _version(args: argparse.Namespace) -> int:
     return 0
 
 
+def command(name: str, help: str) -> Subcommand:
+    """The subcommand ``name`` implemented by ``pneumo_twin.commands.<name>`` (its ``run`` and
+    ``add_arguments``)."""
+    module = f"pneumo_twin.commands.{name}"
+    return Subcommand(name, help, run=f"{module}:run", add_arguments=f"{module}:add_arguments")
+
+
 SUBCOMMANDS: list[Subcommand] = [
     Subcommand("version", "print the version of pneumo-twin", run=_version),
-    Subcommand("check", "validate a plant configuration and summarise it",
-               run="pneumo_twin.commands.check:run",
-               add_arguments="pneumo_twin.commands.check:add_arguments"),
-    Subcommand("run", "the main job: the default plant's ROS twin for ~20 s, live energy table, "
-               "report", run="pneumo_twin.commands.run:run",
-               add_arguments="pneumo_twin.commands.run:add_arguments"),
-    Subcommand("plant", "start a whole plant twin over ROS 2 (one process, or one per node)",
-               run="pneumo_twin.commands.plant:run",
-               add_arguments="pneumo_twin.commands.plant:add_arguments"),
-    Subcommand("assess", "electrical energy per cycle of every actuation unit (offline model)",
-               run="pneumo_twin.commands.assess:run",
-               add_arguments="pneumo_twin.commands.assess:add_arguments"),
-    Subcommand("sweep", "the paper's case studies: 81 periodic work cycles, tables and figures",
-               run="pneumo_twin.commands.sweep:run",
-               add_arguments="pneumo_twin.commands.sweep:add_arguments"),
-    Subcommand("extended", "the paper's extended model (Section 4.2) against DTVA: E_c, E_ss, "
-               "overestimation, grid study", run="pneumo_twin.commands.extended:run",
-               add_arguments="pneumo_twin.commands.extended:add_arguments"),
-    Subcommand("pspec", "compressor specific power P_spec(p) from a tank-filling record",
-               run="pneumo_twin.commands.pspec:run",
-               add_arguments="pneumo_twin.commands.pspec:add_arguments"),
-    Subcommand("measure", "air mass and energy per cycle from a measured flow record",
-               run="pneumo_twin.commands.measure:run",
-               add_arguments="pneumo_twin.commands.measure:add_arguments"),
-    Subcommand("bag", "check, repair and assess recorded bags (info, recover, report)",
-               run="pneumo_twin.commands.bag:run",
-               add_arguments="pneumo_twin.commands.bag:add_arguments"),
-    Subcommand("replay", "publish a recorded bag with its original timing",
-               run="pneumo_twin.commands.replay:run",
-               add_arguments="pneumo_twin.commands.replay:add_arguments"),
-    Subcommand("bench", "speed benchmarks (model, supply, ...)",
-               run="pneumo_twin.commands.bench:run",
-               add_arguments="pneumo_twin.commands.bench:add_arguments"),
+    command("check", "validate a plant configuration and summarise it"),
+    command("run", "the main job: the default plant's ROS twin for ~20 s, live energy table, "
+                   "report"),
+    command("plant", "start a whole plant twin over ROS 2 (one process, or one per node)"),
+    command("assess", "electrical energy per cycle of every actuation unit (offline model)"),
+    command("sweep", "the paper's case studies: 81 periodic work cycles, tables and figures"),
+    command("extended", "the paper's extended model (Section 4.2) against DTVA: E_c, E_ss, "
+                        "overestimation, grid study"),
+    command("pspec", "compressor specific power P_spec(p) from a tank-filling record"),
+    command("measure", "air mass and energy per cycle from a measured flow record"),
+    command("bag", "check, repair and assess recorded bags (info, recover, report)"),
+    command("replay", "publish a recorded bag with its original timing"),
+    command("bench", "speed benchmarks (model, supply, ...)"),
 ]
 
 

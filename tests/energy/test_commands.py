@@ -168,15 +168,10 @@ def test_physics_and_models_import_without_ros_or_numba():
 
 def test_subcommand_lines_work_through_the_cli(monkeypatch, tmp_path, capsys):
     from pneumo_twin import cli
-    from pneumo_twin.cli import Subcommand
     # The lines to add to pneumo_twin.cli.SUBCOMMANDS, checked through cli.main.
     lines = [
-        Subcommand("pspec", "compressor specific power P_spec(p) from a tank-filling record",
-                   run="pneumo_twin.commands.pspec:run",
-                   add_arguments="pneumo_twin.commands.pspec:add_arguments"),
-        Subcommand("measure", "air mass and energy per cycle from a measured flow record",
-                   run="pneumo_twin.commands.measure:run",
-                   add_arguments="pneumo_twin.commands.measure:add_arguments"),
+        cli.command("pspec", "compressor specific power P_spec(p) from a tank-filling record"),
+        cli.command("measure", "air mass and energy per cycle from a measured flow record"),
     ]
     registered = {command.name for command in cli.SUBCOMMANDS}
     monkeypatch.setattr(cli, "SUBCOMMANDS", cli.SUBCOMMANDS + [
