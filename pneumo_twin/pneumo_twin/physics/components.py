@@ -91,11 +91,7 @@ def _line_coupled_supply_flow(wave_pressure, impedance, supply_temperature, pipe
         else:
             residual_low *= 0.5
         high, residual_high = trial, residual
-    supply = max(wave_pressure - impedance * high, floor)
-    flow, temperature = _signed_mass_flow(supply, supply_temperature, pipe_pressure,
-                                          pipe_temperature, conductance, critical_ratio,
-                                          subsonic_index, 0.0, laminar_ratio_gap)
-    return flow, temperature, supply
+    return flow, temperature, supply        # evaluated at p_s = p_w - Z high
 
 
 def line_coupled_supply_flow(wave_pressure, impedance, supply_temperature, pipe_pressure,
