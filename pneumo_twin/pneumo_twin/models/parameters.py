@@ -336,6 +336,8 @@ class Machine(ParameterSet):
     regulator: Regulator | None = None
     inlet_pipe: Pipe | None = None
     vessel: Vessel | None = None
+    # Assumed: natural and mild forced convection, wall at ambient. Pressure waves stay
+    # adiabatic (their speed is sqrt(gamma R T)); slow flow relaxes to the wall temperature.
     supply_pipe_heat_exchange: HeatExchange = HeatExchange(mode="convective",
                                                            heat_transfer_coefficient=20.0)
     supply_pipe_friction: str = choice("blasius", "haaland", "none", default="blasius",

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.parameters import Ambient, Machine
+from pneumo_twin.models.parameters import Ambient
 from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
 from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
                                            DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
@@ -47,13 +47,8 @@ from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT
 
 __all__ = [
     "SupplyBlock", "SupplyNetwork", "IdealSupply", "build_supply", "GridRun",
-    "grid_convergence_study", "DEFAULT_PIPE_HEAT_EXCHANGE",
+    "grid_convergence_study",
 ]
-
-DEFAULT_PIPE_HEAT_EXCHANGE = Machine.__dataclass_fields__["supply_pipe_heat_exchange"].default
-"""Wall heat exchange of the supply-network pipes when none is given (assumed: natural and
-mild forced convection, h = 20 W/(m^2 K), wall at the ambient temperature). Pressure waves stay
-adiabatic (their speed is sqrt(gamma R T)); slow flow relaxes towards the wall temperature."""
 
 
 @dataclass(frozen=True)
@@ -162,8 +157,7 @@ class SupplyNetwork:
         Time step [s] (the paper: 2e-5 s); refused with a ``DomainError`` naming the pipe when
         it breaks the CFL condition.
     pipe_heat_exchange : pneumo_twin.models.parameters.HeatExchange, optional
-        Wall heat exchange of the pipes; default ``machine.supply_pipe_heat_exchange``
-        (itself ``DEFAULT_PIPE_HEAT_EXCHANGE`` unless configured).
+        Wall heat exchange of the pipes; default ``machine.supply_pipe_heat_exchange``.
     friction : {"blasius", "haaland", "none"}, optional
         Wall-friction model of the pipes; default ``machine.supply_pipe_friction``.
     initial_pressure : float, optional
