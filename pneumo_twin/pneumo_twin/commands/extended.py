@@ -105,7 +105,7 @@ class _Progress:
         what = ("ideal supply" if result.get("supply_model") == "ideal"
                 else f"{1e3 * result['grid_spacing']:g} mm")
         coupling = (f"filter {1e3 * result['supply_filter_time']:g} ms"
-                    if result.get("coupling", "filter") == "filter"
+                    if result["coupling"] == "filter"
                     else f"line coupling {1e3 * result['coupling_interval']:.3g} ms")
         print(f"{self.label}: {done}/{total} {result['label']} ({what}), {coupling}: "
               f"{result['cycles']} cycles, "

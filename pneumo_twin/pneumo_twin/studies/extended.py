@@ -783,7 +783,7 @@ def comparison_row(cycle, extended, dtva, *, accounting, specific_energy, supply
         "mass_balance_error_kg": extended["mass_balance_error"],
         "grid_spacing_m": extended["grid_spacing"], "time_step_s": extended["time_step"],
         "supply_filter_time_s": extended["supply_filter_time"],
-        "coupling": extended.get("coupling", "filter"),
+        "coupling": extended["coupling"],
         "coupling_interval_s": extended["coupling_interval"],
         "cached": bool(extended.get("cached", False)),
         "elapsed_s": extended["elapsed"],
@@ -1280,7 +1280,7 @@ def supply_pressure_figure(rows, extended, path):
         t = np.asarray(trace["time"])
         ax.plot(raw_t, 1e-6 * np.asarray(trace["supply_pressure"]), color="#1f77b4",
                 linewidth=0.6, label="valve inlet (end of the 2.40 m x 8 mm supply pipe)")
-        if record.get("coupling", "filter") == "filter":
+        if record["coupling"] == "filter":
             ax.plot(t, 1e-6 * np.asarray(trace["supply_pressure_held"]), color="#d62728",
                     linewidth=1.8, label=f"held by the unit (filtered, "
                                          f"{1e3 * record['supply_filter_time']:g} ms)")
@@ -1307,9 +1307,9 @@ def supply_pressure_figure(rows, extended, path):
         _shade_forward(zoom, trace)
         held = 1e-6 * np.asarray(trace["supply_pressure_held"])
         vessel = 1e-6 * np.asarray(trace["vessel_pressure"])
+        filtered = extended[-1]["coupling"] == "filter"
         zoom.plot(t, held, color="#d62728", linewidth=1.5,
-                  label="held by the unit" if extended[-1].get("coupling", "filter") == "filter"
-                  else "valve inlet, block ends")
+                  label="held by the unit" if filtered else "valve inlet, block ends")
         zoom.plot(t, vessel, color="#2ca02c", linewidth=1.1, linestyle="--", label="vessel")
         zoom.axhline(1e-6 * row["p_s_dtva_Pa"], color="0.2", linewidth=0.9, linestyle=":",
                      label="DTVA constant p_s")
@@ -1317,7 +1317,6 @@ def supply_pressure_figure(rows, extended, path):
         low, high = min(held.min(), vessel.min()), max(held.max(), vessel.max(),
                                                         1e-6 * row["p_s_dtva_Pa"])
         zoom.set_ylim(low - 0.3 * (high - low), high + 0.05 * (high - low))
-        filtered = extended[-1].get("coupling", "filter") == "filter"
         held_what = ("the pressure the unit held (the valve-inlet pressure filtered)"
                      if filtered else "the valve-inlet pressure at the end of each coupling "
                                       "block (line coupling: the unit sees p_w - Z q)")
