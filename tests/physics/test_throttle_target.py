@@ -1,10 +1,12 @@
 """Orifice conductance from a target motion, found by root finding on the model."""
 
+import dataclasses
+
 import pytest
 
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.throttle_target import (orifice_conductance_for_target,
-                                                resolve_velocity_targets)
+from pneumo_twin.models.throttle_target import (_resolved, orifice_conductance_for_target,
+                                                resolve_unit, resolve_velocity_targets)
 from pneumo_twin.models.work_cycle import simulate_work_cycle
 
 
@@ -39,8 +41,33 @@ def test_work_cycle_target_is_resolved(unit_factory, ambient, supply_pressure):
     resolved = resolve_velocity_targets(unit, ambient, supply_pressure=supply_pressure)
     assert resolved.throttle_beta.orifice.sonic_conductance != \
         unit.throttle_beta.orifice.sonic_conductance
-    cycle = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure)
+    cycle = simulate_work_cycle(resolved, ambient, supply_pressure=supply_pressure)
     assert cycle.max_forward_velocity == pytest.approx(0.7, rel=0.01)
+    # simulate_work_cycle simulates the unit it is given: the configured orifice, not the target
+    as_given = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure)
+    assert abs(as_given.max_forward_velocity / 0.7 - 1.0) > 0.02
+
+
+def test_resolve_unit_is_memoised_on_the_parameters_not_the_name(unit_factory, ambient,
+                                                                  supply_pressure):
+    unit = unit_factory(forward_velocity_target=0.55)
+    first = resolve_unit(unit, ambient, supply_pressure=supply_pressure)
+    hits = _resolved.cache_info().hits
+    renamed = resolve_unit(dataclasses.replace(unit, name="another"), ambient,
+                           supply_pressure=supply_pressure)
+    assert _resolved.cache_info().hits == hits + 1
+    assert renamed.name == "another" and first.name == unit.name
+    assert renamed.throttle_beta == first.throttle_beta
+    assert first.throttle_beta.orifice.sonic_conductance == pytest.approx(
+        resolve_velocity_targets(unit, ambient, supply_pressure=supply_pressure)
+        .throttle_beta.orifice.sonic_conductance, rel=1e-12)
+    # another supply pressure is another resolution
+    lower = resolve_unit(unit, ambient, supply_pressure=0.8 * supply_pressure)
+    assert lower.throttle_beta.orifice.sonic_conductance != \
+        first.throttle_beta.orifice.sonic_conductance
+    # a unit without targets comes back as it is
+    plain = unit_factory()
+    assert resolve_unit(plain, ambient, supply_pressure=supply_pressure) is plain
 
 
 def test_unreachable_target_names_the_reachable_range(unit_factory, ambient):

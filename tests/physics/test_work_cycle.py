@@ -164,19 +164,16 @@ def test_a_time_dependent_external_force_is_applied_block_by_block(unit_factory,
     """F_ext(t, x, v) of Eq. 1: a resistant force in the first 0.1 s of every cycle slows
     the forward stroke; the same force as a constant block input gives the same cycle."""
     unit = unit_factory()
-    free = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure,
-                               resolve_targets=False)
+    free = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure)
     pushed = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure,
-                                 resolve_targets=False,
                                  external_force=lambda t, x, v: 60.0 if t < 0.1 else 0.0)
     assert pushed.forward_motion_time > free.forward_motion_time
     constant = simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure,
-                                   resolve_targets=False,
                                    external_force=lambda t, x, v: 20.0)
     windowed = simulate_work_cycle(
         dataclasses.replace(unit, load=dataclasses.replace(
             unit.load, forces=(ForceWindow(force=20.0),))),
-        ambient, supply_pressure=supply_pressure, resolve_targets=False)
+        ambient, supply_pressure=supply_pressure)
     assert constant.supply_mass == pytest.approx(windowed.supply_mass, rel=1e-4)
     assert constant.forward_motion_time == pytest.approx(windowed.forward_motion_time,
                                                          rel=1e-3)

@@ -11,10 +11,11 @@ import pytest
 
 from pneumo_twin.config import default_config_path, load_plant
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.machine import (CycleTracker, MachineCoSimulation, SupplyFilter,
-                                        cycle_energy_figures, energy_reference,
-                                        resolve_machine_units, simulate_machine,
-                                        supply_time_step)
+from pneumo_twin.models.coupling import SupplyFilter, supply_time_step
+from pneumo_twin.models.cycle_energy import cycle_energy_figures, energy_reference
+from pneumo_twin.models.cycle_records import CycleTracker
+from pneumo_twin.models.machine import MachineCoSimulation, simulate_machine
+from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.models.work_cycle import simulate_work_cycle
 
 pytestmark = pytest.mark.timeout(240)
@@ -52,7 +53,7 @@ def test_ideal_supply_reproduces_simulate_work_cycle(plant, units):
         reference = simulate_work_cycle(resolved, plant.ambient,
                                         supply_pressure=machine.supply_pressure,
                                         supply_temperature=machine.supply_temperature,
-                                        output_interval=None, resolve_targets=False)
+                                        output_interval=None)
         last = result.cycles[unit.name][-1]
         assert last.supply_port_mass == pytest.approx(reference.supply_mass, rel=5e-3)
         assert last.chamber_beta_discharge_mass == pytest.approx(

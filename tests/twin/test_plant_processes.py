@@ -32,7 +32,8 @@ def plant_run(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def offline(plant_run):
-    from pneumo_twin.models.machine import DEFAULT_COUPLING_INTERVAL, simulate_machine
+    from pneumo_twin.models.coupling import DEFAULT_COUPLING_INTERVAL
+    from pneumo_twin.models.machine import simulate_machine
 
     plant, _ = plant_run
     # like for like: the twin holds p_s through the filter, in 2 ms draw samples

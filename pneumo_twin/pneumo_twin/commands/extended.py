@@ -129,7 +129,7 @@ def run(args):
     """
     started = time.perf_counter()
     from pneumo_twin.errors import DomainError, SimulationError
-    from pneumo_twin.models.machine import DEFAULT_SUPPLY_FILTER_TIME
+    from pneumo_twin.models.coupling import DEFAULT_SUPPLY_FILTER_TIME
     from pneumo_twin.records import RecordError
     from pneumo_twin.studies import extended
 

@@ -157,9 +157,12 @@ def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
     UnitAssessment
     """
     if simulate is None:
+        from pneumo_twin.models.throttle_target import resolve_unit
         from pneumo_twin.models.work_cycle import simulate_work_cycle
 
         def simulate(unit, ambient, supply_pressure, supply_temperature):
+            unit = resolve_unit(unit, ambient, supply_pressure=supply_pressure,
+                                supply_temperature=supply_temperature)
             return simulate_work_cycle(unit, ambient, supply_pressure=supply_pressure,
                                        supply_temperature=supply_temperature)
 

@@ -7,6 +7,9 @@ Offers:
 - ``resolve_velocity_targets``: an ``ActuationUnit`` with the work cycle's velocity targets
   turned into orifice conductances.
 - ``ThrottleTarget``: the result of one search.
+- ``resolve_unit``: ``resolve_velocity_targets`` memoised on the parameters (a unit's name
+  aside), the one resolution every caller uses; ``resolve_machine_units``: a machine's units
+  resolved at its nominal supply pressure and temperature.
 
 Meter-out regulation: during the forward motion chamber beta exhausts through the orifice of
 throttle beta, which therefore sets the forward velocity v_p; the orifice of throttle alpha sets
@@ -18,6 +21,7 @@ the backward one. The search is ``scipy.optimize.brentq`` on log C of
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -28,7 +32,8 @@ from pneumo_twin.models.parameters import ActuationUnit, Ambient
 from pneumo_twin.models.work_cycle import CycleResult, simulate_work_cycle
 from pneumo_twin.physics.constants import GAS_CONSTANT, ISO6358_REFERENCE_DENSITY
 
-__all__ = ["orifice_conductance_for_target", "resolve_velocity_targets", "ThrottleTarget"]
+__all__ = ["orifice_conductance_for_target", "resolve_velocity_targets", "resolve_unit",
+           "resolve_machine_units", "ThrottleTarget"]
 
 _SMALLEST_CONDUCTANCE = 1e-12
 _LARGEST_CONDUCTANCE = 1e-6
@@ -143,7 +148,7 @@ def orifice_conductance_for_target(unit, ambient=None, *, side="beta", max_veloc
     options = dict(supply_pressure=supply_pressure, supply_temperature=supply_temperature,
                    relative_tolerance=relative_tolerance, tolerance=cycle_tolerance,
                    output_interval=None, orifice_in_parallel=orifice_in_parallel,
-                   resolve_targets=False)
+                   )
     if laminar_ratio_gap is not None:
         options["laminar_ratio_gap"] = laminar_ratio_gap
     cycles, values = {}, {}
@@ -276,7 +281,7 @@ def resolve_velocity_targets(unit, ambient=None, *, supply_pressure=7.1e5,
             break
         check = simulate_work_cycle(
             unit, ambient, supply_pressure=supply_pressure, supply_temperature=supply_temperature,
-            output_interval=None, relative_tolerance=relative_tolerance, resolve_targets=False,
+            output_interval=None, relative_tolerance=relative_tolerance, 
             orifice_in_parallel=orifice_in_parallel,
             **({} if laminar_ratio_gap is None else {"laminar_ratio_gap": laminar_ratio_gap}))
         errors = [check.max_forward_velocity / cycle.forward_velocity_target - 1.0,
@@ -284,3 +289,65 @@ def resolve_velocity_targets(unit, ambient=None, *, supply_pressure=7.1e5,
         if max(abs(e) for e in errors) <= tolerance / 2:
             break
     return unit
+
+
+def _has_targets(unit):
+    cycle = unit.work_cycle
+    return (cycle.forward_velocity_target is not None
+            or cycle.backward_velocity_target is not None)
+
+
+@functools.lru_cache(maxsize=512)
+def _resolved(unit, ambient, supply_pressure, supply_temperature, relative_tolerance,
+              laminar_ratio_gap, orifice_in_parallel):
+    return resolve_velocity_targets(unit, ambient, supply_pressure=supply_pressure,
+                                    supply_temperature=supply_temperature,
+                                    relative_tolerance=relative_tolerance,
+                                    laminar_ratio_gap=laminar_ratio_gap,
+                                    orifice_in_parallel=orifice_in_parallel)
+
+
+def resolve_unit(unit, ambient=None, *, supply_pressure, supply_temperature=None,
+                 relative_tolerance=1e-5, laminar_ratio_gap=None, orifice_in_parallel=False):
+    """``unit`` with its work cycle's velocity targets turned into orifice conductances.
+
+    :func:`resolve_velocity_targets` at the given supply, memoised: units that differ only by
+    their name are resolved once per process (each search costs a few periodic cycles). A unit
+    without targets is returned as it is.
+
+    Parameters
+    ----------
+    unit : ActuationUnit
+    ambient : Ambient, optional
+        p_a, absolute [Pa], and T_a [K]; the standard ambient if omitted.
+    supply_pressure : float
+        p_s the targets are met at, absolute [Pa].
+    supply_temperature : float, optional
+        T_s [K]; T_a if omitted.
+    relative_tolerance, laminar_ratio_gap, orifice_in_parallel
+        As :func:`resolve_velocity_targets`.
+
+    Returns
+    -------
+    ActuationUnit
+    """
+    if not _has_targets(unit):
+        return unit
+    ambient = ambient if ambient is not None else Ambient()
+    arguments = (dataclasses.replace(unit, name=""), ambient, float(supply_pressure),
+                 None if supply_temperature is None else float(supply_temperature),
+                 float(relative_tolerance), laminar_ratio_gap, bool(orifice_in_parallel))
+    try:
+        resolved = _resolved(*arguments)
+    except TypeError:          # an unhashable parameter set (a list somewhere): no cache
+        resolved = _resolved.__wrapped__(*arguments)
+    return dataclasses.replace(resolved, name=unit.name)
+
+
+def resolve_machine_units(machine, ambient):
+    """Every unit of ``machine`` through :func:`resolve_unit` at the machine's nominal
+    ``supply_pressure`` and ``supply_temperature`` (a tuple, configuration order), so that the
+    live twin and the offline machine model simulate the same parameters."""
+    return tuple(resolve_unit(unit, ambient, supply_pressure=machine.supply_pressure,
+                              supply_temperature=machine.supply_temperature)
+                 for unit in machine.units)

@@ -319,7 +319,7 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
                         tolerance=1e-4, min_cycles=2, max_cycles=40, output_interval=1e-3,
                         block_duration=1.0, max_motion_time=30.0, relative_tolerance=1e-5,
                         laminar_ratio_gap=LAMINAR_RATIO_GAP, orifice_in_parallel=False,
-                        resolve_targets=True, external_force=None, force_block_duration=1e-3):
+                        external_force=None, force_block_duration=1e-3):
     """Run the work cycle until it is periodic and return the periodic cycle.
 
     Parameters
@@ -351,9 +351,6 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
         Width of the laminar branch of the flow function [-].
     orifice_in_parallel : bool
         Throttle orifices also pass inflow (``ActuationUnitModel``); False is Eq. 12.
-    resolve_targets : bool
-        Turn the work cycle's velocity targets into orifice conductances first
-        (:func:`pneumo_twin.models.throttle_target.resolve_velocity_targets`).
     external_force : callable, optional
         ``external_force(time_in_cycle [s], position [m], velocity [m/s]) -> force [N]``,
         positive opposing the forward motion, on top of gravity and the force windows (Eq. 1);
@@ -390,13 +387,6 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
         raise DomainError("max_cycles", max_cycles, f">= max(2, min_cycles = {min_cycles})")
     work_cycle = unit.work_cycle
     controller = WorkCycleController(work_cycle.dwell_time, work_cycle.stop_time)
-    if resolve_targets and (work_cycle.forward_velocity_target is not None
-                            or work_cycle.backward_velocity_target is not None):
-        from pneumo_twin.models.throttle_target import resolve_velocity_targets
-        unit = resolve_velocity_targets(
-            unit, ambient, supply_pressure=supply_pressure,
-            supply_temperature=supply_temperature, relative_tolerance=relative_tolerance,
-            laminar_ratio_gap=laminar_ratio_gap, orifice_in_parallel=orifice_in_parallel)
     model = ActuationUnitModel(unit, ambient, supply_pressure=supply_pressure,
                                supply_temperature=supply_temperature, valve_command=0.0,
                                relative_tolerance=relative_tolerance,

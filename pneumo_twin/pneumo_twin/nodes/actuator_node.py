@@ -6,7 +6,7 @@ at ``rate`` advances the model to "now" in one ``advance()`` call per tick, spli
 of each valve command that falls inside the tick (a command stamped in the past is applied on
 arrival). Inputs: ``/<machine>/<unit>/valve_command`` (ValveCommand) and
 ``/<machine>/<unit>/supply`` (SupplyPressure, low-pass filtered as in the offline model,
-:class:`~pneumo_twin.models.machine.SupplyFilter`). Outputs:
+:class:`~pneumo_twin.models.coupling.SupplyFilter`). Outputs:
 
 - ``/<machine>/<unit>/state`` (ActuatorState) at ``state_rate``, and one extra state at each
   end-stop contact or release, stamped at the event (the end-stop sensor a real controller
@@ -43,9 +43,11 @@ from rclpy.node import Node
 
 from pneumo_msgs.msg import ActuatorState, CycleReport, SupplyDraw, SupplyPressure, ValveCommand
 from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
-from pneumo_twin.models.machine import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
-                                        CycleTracker, SupplyFilter, cycle_energy_figures,
-                                        energy_reference, initial_supply_state, resolve_unit)
+from pneumo_twin.models.coupling import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
+                                         SupplyFilter, initial_supply_state)
+from pneumo_twin.models.cycle_energy import cycle_energy_figures, energy_reference
+from pneumo_twin.models.cycle_records import CycleTracker
+from pneumo_twin.models.throttle_target import resolve_unit
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
@@ -115,7 +117,9 @@ class ActuatorNode(Node):
         selection = load_plant_selection(values["config"], values["machine"], values["unit"])
         self.plant, self.machine, raw_unit = (selection.plant, selection.machine,
                                               selection.unit)
-        self.unit = resolve_unit(self.machine, raw_unit, self.plant.ambient)
+        self.unit = resolve_unit(raw_unit, self.plant.ambient,
+                                 supply_pressure=self.machine.supply_pressure,
+                                 supply_temperature=self.machine.supply_temperature)
         self.specific_energy = plant_specific_energy(self.plant, selection.config_dir)
         self.reference = energy_reference(self.plant, self.machine, self.unit,
                                           self.specific_energy)

@@ -38,8 +38,8 @@ from rclpy.node import Node
 
 from pneumo_msgs.msg import DistributionState, SupplyDraw, SupplyPressure
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.machine import (DEFAULT_COUPLING_INTERVAL, DEFAULT_GRID_SPACING,
-                                        supply_time_step)
+from pneumo_twin.models.coupling import (DEFAULT_COUPLING_INTERVAL, DEFAULT_GRID_SPACING,
+                                         supply_time_step)
 from pneumo_twin.models.supply_network import build_supply
 from pneumo_twin.physics.constants import (ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)

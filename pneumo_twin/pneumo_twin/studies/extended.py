@@ -82,9 +82,9 @@ import numpy as np
 
 from pneumo_twin import __version__
 from pneumo_twin.errors import DomainError, SimulationError
-from pneumo_twin.models.machine import (DEFAULT_COUPLING, DEFAULT_COUPLING_INTERVAL,
-                                        DEFAULT_SUPPLY_FILTER_TIME, MachineCoSimulation,
-                                        supply_time_step)
+from pneumo_twin.models.coupling import (DEFAULT_COUPLING, DEFAULT_COUPLING_INTERVAL,
+                                         DEFAULT_SUPPLY_FILTER_TIME, supply_time_step)
+from pneumo_twin.models.machine import MachineCoSimulation
 from pneumo_twin.models.paper_cases import LOAD_CASES, CaseCycle, case_cycles, case_units
 from pneumo_twin.models.parameters import Plant
 from pneumo_twin.physics.energy import ACCOUNTINGS
@@ -217,10 +217,10 @@ class ExtendedSpec:
         A plant whose only machine is the case's (:func:`case_machine`); its ambient and
         distribution pressure p_d [Pa abs] are used.
     grid_spacing : float
-        Pipe cell width [m]; the time step is :func:`~pneumo_twin.models.machine.supply_time_step`
+        Pipe cell width [m]; the time step is :func:`~pneumo_twin.models.coupling.supply_time_step`
         (Courant 1 at 560 m/s, a divisor of the coupling interval).
     coupling : {"line", "filter"}
-        The co-simulation's coupling (:data:`~pneumo_twin.models.machine.COUPLINGS`).
+        The co-simulation's coupling (:data:`~pneumo_twin.models.coupling.COUPLINGS`).
     coupling_interval : float, optional
         Coupling block [s]; default the coupling's (1 ms line, 2 ms filter).
     supply_filter_time : float
@@ -1023,7 +1023,7 @@ def grid_study(plant, label="A_331", spacings=GRID_STUDY_SPACINGS, *,
     spacings : sequence of float
         Grids [m]; the finest is the reference, and 0.01 m (the paper's) a second one when
         present. Each runs with its CFL-matched time step
-        (:func:`~pneumo_twin.models.machine.supply_time_step`).
+        (:func:`~pneumo_twin.models.coupling.supply_time_step`).
     cache_dir, use_cache, workers, progress
         As :func:`run_extended`.
     live_machine : Machine, optional

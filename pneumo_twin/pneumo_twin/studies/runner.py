@@ -163,12 +163,17 @@ def simulate_spec(spec):
     SimulationError, DomainError
         From the model.
     """
+    from pneumo_twin.models.throttle_target import resolve_unit
     from pneumo_twin.models.work_cycle import simulate_work_cycle
     from pneumo_twin.physics.energy import steady_state_air_mass, unit_time_ratio
 
     started = time.perf_counter()
+    unit = resolve_unit(spec.unit, spec.ambient, supply_pressure=spec.supply_pressure,
+                        supply_temperature=spec.supply_temperature,
+                        relative_tolerance=spec.relative_tolerance,
+                        orifice_in_parallel=spec.orifice_in_parallel)
     result = simulate_work_cycle(
-        spec.unit, spec.ambient, supply_pressure=spec.supply_pressure,
+        unit, spec.ambient, supply_pressure=spec.supply_pressure,
         supply_temperature=spec.supply_temperature, tolerance=spec.cycle_tolerance,
         output_interval=spec.trace_interval, relative_tolerance=spec.relative_tolerance,
         orifice_in_parallel=spec.orifice_in_parallel)
