@@ -86,7 +86,7 @@ class Recorded:
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    from pneumo_twin.commands.plant import PlantRunner
+    from pneumo_twin.plant.runner import PlantRunner
     from pneumo_twin.config import default_config_path, load_plant
 
     root = tmp_path_factory.mktemp("plant_bag")
@@ -133,7 +133,8 @@ def _stamp_ns(header):
 # --- the bag ----------------------------------------------------------------------------------
 
 def test_bag_holds_every_published_message_in_order(recorded):
-    from pneumo_twin.commands.plant import published_totals, report_data, twin_topics
+    from pneumo_twin.plant.recording import twin_topics
+    from pneumo_twin.plant.report import published_totals, report_data
 
     published = published_totals(recorded.runner.monitor)
     topics = {name: _type_name(msg_type) for name, msg_type, _ in twin_topics(recorded.plant)}
@@ -228,7 +229,7 @@ def _start_node(executable, name, params, log_path, env):
     """A node executable of the package, at the plant's actuator priority; output to a file."""
     from ament_index_python.packages import get_package_prefix
 
-    from pneumo_twin.commands.plant import REALTIME_NICE, _child_setup
+    from pneumo_twin.plant.supervision import REALTIME_NICE, child_setup
 
     exe = Path(get_package_prefix("pneumo_twin")) / "lib" / "pneumo_twin" / executable
     args = [str(exe), "--ros-args", "-r", f"__node:={name}"]
@@ -237,7 +238,7 @@ def _start_node(executable, name, params, log_path, env):
     with open(log_path, "w") as log:
         return subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=log,
                                 stderr=subprocess.STDOUT, env=env,
-                                preexec_fn=_child_setup(REALTIME_NICE))
+                                preexec_fn=child_setup(REALTIME_NICE))
 
 
 def _wait_ready(processes, spin, timeout=START_TIMEOUT):

@@ -63,7 +63,7 @@ def wait_for_match(predicate, spin, timeout=DISCOVERY_TIMEOUT, what="a matching 
 
 def start_plant(tmp_path, *, cycles=None, settings=(), processes=True, supply_model=None):
     """A started ``PlantRunner`` of the default plant whose actuators all publish state."""
-    from pneumo_twin.commands.plant import PlantRunner
+    from pneumo_twin.plant.runner import PlantRunner
     from pneumo_twin.config import default_config_path, load_plant
 
     path = default_config_path()

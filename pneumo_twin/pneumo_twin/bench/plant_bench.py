@@ -70,7 +70,7 @@ def scaled_plant_file(count, directory, supply_model="ideal"):
 
 def trial(count, processes, directory, supply_model="ideal", window=WINDOW):
     """Run one plant of ``count`` units; return its figures (a dict)."""
-    from pneumo_twin.commands.plant import PlantRunner
+    from pneumo_twin.plant.runner import PlantRunner
     from pneumo_twin.config import load_plant
 
     path = scaled_plant_file(count, directory, supply_model)
