@@ -22,6 +22,7 @@ NODES = [
     ("distribution_node", "pneumo_twin.nodes.distribution_node:main"),
     ("compressor_node", "pneumo_twin.nodes.compressor_node:main"),
     ("cycle_controller", "pneumo_twin.nodes.cycle_controller:main"),
+    ("machine_node", "pneumo_twin.nodes.machine_node:main"),
     ("recorder", "pneumo_twin.nodes.recorder:main"),
 ]
 

@@ -96,7 +96,7 @@ def recorded(tmp_path_factory):
     # A second recorder, independent of the plant's, to be SIGKILLed mid-run.
     doomed = recorder_process(root / "killed", env, f"flush_period_s:={KILL_FLUSH_PERIOD}")
     runner = PlantRunner(plant, str(config), processes=True, cycles=CYCLES, print_table=False,
-                         log_dir=root / "logs", record_dir=root / "bag")
+                         log_dir=root / "logs", record_dir=root / "bag", layout="nodes")
     try:
         runner.start()
         wait_ready(runner)

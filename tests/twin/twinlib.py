@@ -61,16 +61,19 @@ def wait_for_match(predicate, spin, timeout=DISCOVERY_TIMEOUT, what="a matching 
         spin()
 
 
-def start_plant(tmp_path, *, cycles=None, settings=(), processes=True, supply_model=None):
-    """A started ``PlantRunner`` of the default plant whose actuators all publish state."""
-    from pneumo_twin.plant.runner import PlantRunner
+def start_plant(tmp_path, *, cycles=None, settings=(), processes=True, supply_model=None,
+                layout="nodes", config=None, record_dir=None):
+    """A started ``PlantRunner`` of the default plant (or ``config``) whose actuators all
+    publish state; ``layout`` ``nodes`` (one node per unit) or ``composed``."""
     from pneumo_twin.config import default_config_path, load_plant
+    from pneumo_twin.plant.runner import PlantRunner
 
-    path = default_config_path()
+    path = config or default_config_path()
     plant = load_plant(path)
     runner = PlantRunner(plant, str(path), processes=processes, cycles=cycles,
                          settings=list(settings), print_table=False,
-                         supply_model=supply_model, log_dir=tmp_path)
+                         supply_model=supply_model, log_dir=tmp_path, layout=layout,
+                         record_dir=record_dir)
     runner.start()
     try:
         if processes:

@@ -2,7 +2,8 @@
 
 Usage::
 
-    pneumo-twin plant [CONFIG] [--processes | --single-process] [--cycles N | --duration S]
+    pneumo-twin plant [CONFIG] [--layout composed|nodes] [--processes | --single-process]
+                      [--cycles N | --duration S]
                       [--report DIR] [--set TARGET:NAME=VALUE ...]
                       [--record [--record-dir DIR]] [--quiet]
 
@@ -29,7 +30,7 @@ from pathlib import Path
 from pneumo_twin.commands.common import add_config_argument, fail, load_plant_or_exit
 from pneumo_twin.plant.report import published_totals, write_report
 from pneumo_twin.plant.runner import PlantRunner
-from pneumo_twin.plant.specs import parse_settings
+from pneumo_twin.plant.specs import LAYOUTS, parse_settings
 from pneumo_twin.plant.supervision import PlantError
 
 __all__ = ["add_arguments", "add_plant_arguments", "run", "execute", "main"]
@@ -38,11 +39,16 @@ __all__ = ["add_arguments", "add_plant_arguments", "run", "execute", "main"]
 def add_plant_arguments(parser, default_duration=None, default_record=False):
     """Options shared by ``plant`` and ``run`` (``default_record``: recording on unless
     ``--no-record``)."""
+    parser.add_argument("--layout", choices=LAYOUTS, default="composed",
+                        help="composed (default): one process per machine, its units and "
+                             "their supply coupled as offline; nodes: one node per unit, "
+                             "distribution and controller")
     mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--processes", action="store_true",
-                      help="one process per node (the installed executables)")
+    mode.add_argument("--processes", action="store_true", default=None,
+                      help="one process per machine (composed) or per node (nodes layout); "
+                           "the default of the composed layout")
     mode.add_argument("--single-process", action="store_true",
-                      help="every node in this process (the default)")
+                      help="every node in this process (the default of the nodes layout)")
     stop = parser.add_mutually_exclusive_group()
     stop.add_argument("--cycles", type=int, metavar="N",
                       help="stop after N work cycles of every unit")
@@ -96,11 +102,13 @@ def start_runner(args, config_path, plant, log_dir=None, record_dir=None):
     """A ``PlantRunner`` from parsed arguments (exits with a one-line error on bad ones)."""
     try:
         settings = parse_settings(args.set)
-        runner = PlantRunner(plant, config_path, processes=args.processes, cycles=args.cycles,
+        processes = (args.processes if args.processes is not None
+                     else args.layout == "composed" and not args.single_process)
+        runner = PlantRunner(plant, config_path, processes=processes, cycles=args.cycles,
                              duration=args.duration, settings=settings,
                              print_table=not args.quiet, supply_model=args.supply_model,
                              grid_spacing=args.grid_spacing, log_dir=log_dir,
-                             record_dir=record_dir)
+                             record_dir=record_dir, layout=args.layout)
     except ValueError as error:
         fail(error)
     return runner

@@ -1,8 +1,10 @@
 """``pneumo-twin run [CONFIG]``: the main job, the default plant's twin for a while, with a report.
 
 Starts the plant (default: the embedded ``config/plant.yaml``: one machine, units A/B/C, its
-distribution, the compressor and the cycle controller) in one process, or one process per
-node with ``--processes``, for ``--duration`` seconds of cycling (default 20) or ``--cycles``
+distribution, the compressor and the cycle controller): one process per machine (``--layout
+composed``, the default; ``--single-process`` for all in one), or one node per unit
+(``--layout nodes``, in one process or with ``--processes`` one per node), for ``--duration``
+seconds of cycling (default 20) or ``--cycles``
 cycles of every unit; prints a live table of the per-actuator and per-machine energy of every
 cycle as it completes, and writes ``out/run-<timestamp>/`` (under ``$PNEUMO_TWIN_ROOT`` when
 set, else the working directory; ``--out DIR`` to choose): report.json,
@@ -44,7 +46,11 @@ def run(args):
         root = Path(os.environ.get("PNEUMO_TWIN_ROOT") or ".")
         out = root / "out" / time.strftime("run-%Y%m%d-%H%M%S")
     what = f"{args.cycles} cycles" if args.cycles else f"{args.duration:g} s"
-    mode = "one process per node" if args.processes else "one process"
+    if args.layout == "composed":
+        mode = ("all in one process" if args.single_process
+                else "one process per machine, units and supply coupled as offline")
+    else:
+        mode = "one process per node" if args.processes else "one process"
     print(f"pneumo-twin run: {args.config or 'the default plant'}, {what}, {mode}; "
           f"report in {out}", file=sys.stderr)
     return execute(args, args.config, out)

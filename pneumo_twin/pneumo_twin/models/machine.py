@@ -153,8 +153,9 @@ class MachineCoSimulation:
         Time of each unit's first forward switch [s]; default 0 for all.
     supply_filter_time : float
         Time constant of the valve-inlet pressure filter [s], >= 0 (``SupplyFilter``).
-    history_interval : float
-        Sampling interval of the p_s history [s].
+    history_interval : float or None
+        Sampling interval of the p_s history [s]; None for none (a live machine, which runs
+        without end).
     relative_tolerance : float
         Integrator tolerance of the unit models [-].
     supply_options : dict, optional
@@ -162,6 +163,16 @@ class MachineCoSimulation:
     coupling : {"line", "filter"}
         How the units see the supply (``COUPLINGS``); ``supply_filter_time`` applies to
         ``filter`` only.
+    controllers : sequence of ValveController, optional
+        The valve command of each unit; default a
+        :class:`~pneumo_twin.models.work_cycle.WorkCycleController` per unit playing its work
+        cycle from its start time (the live twin passes the commands of a real controller).
+    observer : callable, optional
+        ``observer(index, block, records)`` after every unit block: the unit's index, its
+        ``BlockResult`` and the ``CycleRecord`` s the block completed (the live twin publishes
+        from it).
+    output_interval : float, optional
+        Sampling interval of the units' block samples [s]; None for none.
 
     Raises
     ------
@@ -173,7 +184,8 @@ class MachineCoSimulation:
                  supply_model=None, grid_spacing=DEFAULT_GRID_SPACING, time_step=None,
                  units=None, start_times=None,
                  supply_filter_time=DEFAULT_SUPPLY_FILTER_TIME, history_interval=0.01,
-                 relative_tolerance=1e-5, supply_options=None, coupling=DEFAULT_COUPLING):
+                 relative_tolerance=1e-5, supply_options=None, coupling=DEFAULT_COUPLING,
+                 controllers=None, observer=None, output_interval=None):
         if isinstance(machine, str):
             machine = _machine_by_name(plant, machine)
         if supply_model is not None and supply_model != machine.supply_model:
@@ -185,8 +197,9 @@ class MachineCoSimulation:
                 else DEFAULT_COUPLING_INTERVAL
         if not (math.isfinite(coupling_interval) and coupling_interval > 0):
             raise DomainError("coupling_interval", coupling_interval, "> 0 s")
-        if not (math.isfinite(history_interval) and history_interval > 0):
-            raise DomainError("history_interval", history_interval, "> 0 s")
+        if history_interval is not None and not (math.isfinite(history_interval)
+                                                 and history_interval > 0):
+            raise DomainError("history_interval", history_interval, "> 0 s or None")
         self.coupling = coupling
         self.plant = plant
         self.machine = machine
@@ -222,14 +235,21 @@ class MachineCoSimulation:
                                           supply_temperature=float(t), valve_command=0.0,
                                           relative_tolerance=relative_tolerance)
                        for unit, p, t in zip(self.units, self._pressure, self._temperature)]
-        self.controllers = [WorkCycleController(unit.work_cycle.dwell_time,
-                                                unit.work_cycle.stop_time, start_time=start)
-                            for unit, start in zip(self.units, starts)]
+        if controllers is None:
+            controllers = [WorkCycleController(unit.work_cycle.dwell_time,
+                                               unit.work_cycle.stop_time, start_time=start)
+                           for unit, start in zip(self.units, starts)]
+        elif len(controllers) != len(names):
+            raise DomainError("controllers", len(controllers), f"one per unit ({len(names)})")
+        self.controllers = list(controllers)
+        self.observer = observer
+        self.output_interval = output_interval
         self.trackers = [CycleTracker(name) for name in names]
         self.records = {name: [] for name in names}
         self._initial_unit_stored = [model.totals.stored_mass for model in self.models]
         self._initial_supply_stored = float(self.supply.initial_stored_mass)
-        self._history_every = max(1, int(round(history_interval / self.coupling_interval)))
+        self._history_every = (max(1, int(round(history_interval / self.coupling_interval)))
+                               if history_interval is not None else 0)
         self._history_time = [0.0]
         self._history_pressure = [self._pressure.copy()]
         self._blocks = 0
@@ -250,11 +270,21 @@ class MachineCoSimulation:
         """Fewest completed cycles over the units."""
         return min(len(records) for records in self.records.values())
 
+    def advance_to(self, time):
+        """Advance by whole coupling blocks as far as ``time`` [s] (not beyond); return the
+        number of blocks run."""
+        blocks = int(math.floor((time - self.time) / self.coupling_interval + 1e-9))
+        if blocks > 0:
+            self._advance_blocks(blocks)
+        return max(blocks, 0)
+
     def advance(self, duration):
         """Advance the machine by ``duration`` [s] (rounded to whole coupling blocks)."""
         if not (math.isfinite(duration) and duration >= 0):
             raise DomainError("duration", duration, ">= 0 s")
-        blocks = int(round(duration / self.coupling_interval))
+        self._advance_blocks(int(round(duration / self.coupling_interval)))
+
+    def _advance_blocks(self, blocks):
         interval = self.coupling_interval
         draws = np.zeros(len(self.models))
         line = self.coupling == "line"
@@ -269,11 +299,15 @@ class MachineCoSimulation:
                     zip(self.models, self.controllers, self.trackers)):
                 block = model.advance(interval, controller, float(pressure[j]),
                                       float(temperature[j]),
-                                      supply_impedance=float(impedance[j]))
+                                      supply_impedance=float(impedance[j]),
+                                      output_interval=self.output_interval)
                 draws[j] = (block.totals_end.supply_mass - block.totals_start.supply_mass) \
                     / interval
-                if block.events:
-                    self.records[tracker.unit_name].extend(tracker.feed(block.events))
+                completed = tracker.feed(block.events) if block.events else ()
+                if completed:
+                    self.records[tracker.unit_name].extend(completed)
+                if self.observer is not None:
+                    self.observer(j, block, completed)
             supply_block = self.supply.advance(interval, draws)
             self._last_supply_block = supply_block
             if line:
@@ -284,7 +318,7 @@ class MachineCoSimulation:
                     supply_block.valve_inlet_pressure[:, -1],
                     supply_block.valve_inlet_temperature[:, -1], interval)
             self._blocks += 1
-            if self._blocks % self._history_every == 0:
+            if self._history_every and self._blocks % self._history_every == 0:
                 self._history_time.append(self.time)
                 self._history_pressure.append(self._pressure.copy())
 

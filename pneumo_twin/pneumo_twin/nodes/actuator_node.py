@@ -45,11 +45,13 @@ from pneumo_msgs.msg import ActuatorState, CycleReport, SupplyDraw, SupplyPressu
 from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
 from pneumo_twin.models.coupling import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
                                          SupplyFilter, initial_supply_state)
-from pneumo_twin.models.cycle_energy import cycle_energy_figures, energy_reference
+from pneumo_twin.models.cycle_energy import energy_reference
 from pneumo_twin.models.cycle_records import CycleTracker
 from pneumo_twin.models.throttle_target import resolve_unit
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.nodes import interface
+from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, draw_message, phase_of,
+                                             report_message, state_message)
 from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
                                       ModelClock, Param, PublisherLiveness, declare_params,
                                       load_plant_selection, node_main, range_check_callback)
@@ -90,16 +92,6 @@ _FLOW_ALPHA = SAMPLE_COLUMNS.index("valve_flow_alpha")
 _FLOW_BETA = SAMPLE_COLUMNS.index("valve_flow_beta")
 _COMMAND = SAMPLE_COLUMNS.index("valve_command")
 _TIME = SAMPLE_COLUMNS.index("time")
-_Y = [SAMPLE_COLUMNS.index(name) for name in (
-    "chamber_temperature_alpha", "chamber_pressure_alpha", "pipe_temperature_alpha",
-    "pipe_pressure_alpha", "position", "velocity", "chamber_temperature_beta",
-    "chamber_pressure_beta", "pipe_temperature_beta", "pipe_pressure_beta")]
-_THROTTLE_ALPHA = SAMPLE_COLUMNS.index("throttle_flow_alpha")
-_THROTTLE_BETA = SAMPLE_COLUMNS.index("throttle_flow_beta")
-_EVENT_PHASE = {"front_contact": ActuatorState.PHASE_DWELL,
-                "rear_contact": ActuatorState.PHASE_STOP,
-                "front_release": ActuatorState.PHASE_BACKWARD,
-                "rear_release": ActuatorState.PHASE_FORWARD}
 
 
 class ActuatorNode(Node):
@@ -316,7 +308,7 @@ class ActuatorNode(Node):
             self._draw_samples.extend(zip(samples[:, _TIME], cumulative, flows))
             self._last_row = samples[-1]
         for event in block.events:
-            if event.kind in _EVENT_PHASE:
+            if event.kind in EVENT_PHASE:
                 self.publish_event_state(event)
         for record in self.tracker.feed(block.events):
             self.publish_report(record)
@@ -335,13 +327,12 @@ class ActuatorNode(Node):
             return
         self._send_draw(rows)
 
+    def _cycle_index(self):
+        return self.tracker.cycle_index + (1 if self.tracker.open else 0)
+
     def _send_draw(self, rows):
-        msg = SupplyDraw(machine=self.machine.name, unit=self.unit.name,
-                         cycle_index=self.tracker.cycle_index + (1 if self.tracker.open else 0))
-        self.clock.to_stamp(rows[-1][0], msg.header.stamp)
-        msg.sample_period = self.draw_period if len(rows) > 1 else 0.0
-        msg.cumulative_mass = [float(r[1]) for r in rows]
-        msg.mass_flow = [float(r[2]) for r in rows]
+        msg = draw_message(self.clock, self.machine.name, self.unit.name, self._cycle_index(),
+                           rows, self.draw_period)
         self._last_draw = (float(rows[-1][0]), float(rows[-1][1]))
         self.draw_pub.publish(msg)
 
@@ -353,72 +344,25 @@ class ActuatorNode(Node):
         if not rows or rows[-1][0] < self.model.time:
             self._send_draw([(self.model.time, self.model.totals.supply_mass, math.nan)])
 
-    def _phase(self, command, contact):
-        if command > 0.0:
-            return ActuatorState.PHASE_DWELL if contact > 0 else ActuatorState.PHASE_FORWARD
-        return ActuatorState.PHASE_STOP if contact < 0 else ActuatorState.PHASE_BACKWARD
-
-    def _state_msg(self, stamp_time, y, command, phase):
-        msg = ActuatorState(unit=self.unit.name, phase=phase,
-                            cycle_index=self.tracker.cycle_index + (1 if self.tracker.open
-                                                                    else 0))
-        self.clock.to_stamp(stamp_time, msg.header.stamp)
-        msg.valve_command = ValveCommand.EXTEND if command > 0.0 else ValveCommand.RETRACT
-        (msg.chamber_alpha_temperature, msg.chamber_alpha_pressure,
-         msg.pipe_alpha_temperature, msg.pipe_alpha_pressure, msg.position, msg.velocity,
-         msg.chamber_beta_temperature, msg.chamber_beta_pressure,
-         msg.pipe_beta_temperature, msg.pipe_beta_pressure) = (float(v) for v in y)
-        msg.supply_pressure = float(self.filter.pressure)
-        msg.supply_temperature = float(self.filter.temperature)
-        return msg
+    def _state_msg(self, stamp_time, y, command, phase, row=None):
+        return state_message(self.clock, self.unit.name, self._cycle_index(), stamp_time, y,
+                             command, phase, self.filter.pressure, self.filter.temperature, row)
 
     def publish_state(self):
         """The state at the model time (flows from the last draw sample)."""
-        y = self.model.state
-        msg = self._state_msg(self.model.time, y, self._command,
-                              self._phase(self._command, self.model.contact))
-        row = getattr(self, "_last_row", None)
-        if row is not None:
-            msg.valve_alpha_mass_flow = float(row[_FLOW_ALPHA])
-            msg.valve_beta_mass_flow = float(row[_FLOW_BETA])
-            msg.throttle_alpha_mass_flow = float(row[_THROTTLE_ALPHA])
-            msg.throttle_beta_mass_flow = float(row[_THROTTLE_BETA])
-        else:
-            msg.valve_alpha_mass_flow = msg.valve_beta_mass_flow = math.nan
-            msg.throttle_alpha_mass_flow = msg.throttle_beta_mass_flow = math.nan
-        self.state_pub.publish(msg)
+        self.state_pub.publish(self._state_msg(
+            self.model.time, self.model.state, self._command,
+            phase_of(self._command, self.model.contact), getattr(self, "_last_row", None)))
 
     def publish_event_state(self, event):
         """The state at an end-stop event, stamped at the event (flows unknown: NaN)."""
-        msg = self._state_msg(event.time, event.state, event.valve_command,
-                              _EVENT_PHASE[event.kind])
-        msg.valve_alpha_mass_flow = msg.valve_beta_mass_flow = math.nan
-        msg.throttle_alpha_mass_flow = msg.throttle_beta_mass_flow = math.nan
-        self.state_pub.publish(msg)
+        self.state_pub.publish(self._state_msg(event.time, event.state, event.valve_command,
+                                               EVENT_PHASE[event.kind]))
 
     def publish_report(self, record):
         """CycleReport of a completed cycle."""
-        figures = cycle_energy_figures(record, self.reference)
-        msg = CycleReport(machine=self.machine.name, unit=self.unit.name,
-                          cycle_index=record.cycle_index, period=record.period,
-                          accounting=self.reference.accounting,
-                          air_mass=figures["air_mass"],
-                          supply_port_mass=record.supply_port_mass,
-                          chamber_alpha_discharge_mass=record.chamber_alpha_discharge_mass,
-                          chamber_beta_discharge_mass=record.chamber_beta_discharge_mass,
-                          specific_energy=self.specific_energy, energy=figures["energy"],
-                          steady_state_energy=figures["steady_state_energy"],
-                          energy_ratio=figures["energy_ratio"],
-                          tau_pbeta=figures["tau_pbeta"], time_ratio=figures["time_ratio"],
-                          forward_motion_time=record.forward_motion_time,
-                          dwell_time=record.dwell_time,
-                          backward_motion_time=record.backward_motion_time,
-                          stop_time=record.stop_time,
-                          max_forward_velocity=record.max_forward_velocity,
-                          residual_beta_pressure=record.residual_beta_pressure)
-        self.clock.to_stamp(record.end_time, msg.header.stamp)
-        self.clock.to_stamp(record.start_time, msg.cycle_start)
-        self.report_pub.publish(msg)
+        self.report_pub.publish(report_message(self.clock, self.machine.name, self.unit.name,
+                                               record, self.reference))
         self.stats["cycles"] += 1
 
     def collect_diagnostics(self):

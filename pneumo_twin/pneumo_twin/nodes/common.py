@@ -554,8 +554,10 @@ def node_main(prog, description, params, factory, argv=None):
     params : sequence of Param
         Shown by ``--help``.
     factory : callable
-        ``factory() -> Node`` (called after ``rclpy.init``); raises ``NodeStartError``,
-        ``ConfigError`` or ``DomainError`` for a node that cannot start.
+        ``factory() -> Node``, or a list of nodes composed in this process (a machine's
+        nodes, as a ROS 2 component container holds them), called after ``rclpy.init``;
+        raises ``NodeStartError``, ``ConfigError`` or ``DomainError`` for a node that cannot
+        start.
     argv : list of str, optional
         Default ``sys.argv[1:]``.
 
@@ -593,20 +595,26 @@ def node_main(prog, description, params, factory, argv=None):
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     handler = _stop_handler(stop, prog)
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = None
+    nodes = []
     try:
         try:
-            node = factory()
+            built = factory()
         except (NodeStartError, ConfigError, DomainError, SimulationError,
                 RecordError) as error:
             for line in str(error).splitlines() or [type(error).__name__]:
                 print(f"{prog}: error: {line}", file=sys.stderr)
             return 2
+        nodes = list(built) if isinstance(built, (list, tuple)) else [built]
         executor = make_executor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         recorder = os.environ.get(RECORDER_ENV, "")
         if recorder:
-            missing = wait_for_recorder(node, recorder, stop=stop)
+            deadline = time.monotonic() + RECORDER_WAIT_TIMEOUT
+            missing = []
+            for node in nodes:
+                missing += wait_for_recorder(node, recorder,
+                                             max(0.0, deadline - time.monotonic()), stop=stop)
             if missing and not stop.is_set():
                 print(f"{prog}: warning: recorder {recorder} has not subscribed within "
                       f"{RECORDER_WAIT_TIMEOUT:g} s to {', '.join(missing)}; publishing "
@@ -617,18 +625,20 @@ def node_main(prog, description, params, factory, argv=None):
                 executor.spin_once(timeout_sec=0.1)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
-        drain = float(getattr(node, "DRAIN_ON_STOP", 0.0))
+        drain = max(float(getattr(node, "DRAIN_ON_STOP", 0.0)) for node in nodes)
         end = time.monotonic() + drain
         while time.monotonic() < end and rclpy.ok():
             executor.spin_once(timeout_sec=0.02)
-        finish = getattr(node, "finish", None)
-        if finish is not None and rclpy.ok():
-            finish()
-        executor.remove_node(node)
+        for node in nodes:
+            finish = getattr(node, "finish", None)
+            if finish is not None and rclpy.ok():
+                finish()
+        for node in nodes:
+            executor.remove_node(node)
         executor.shutdown(timeout_sec=1.0)
         return 0
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
         for sig, handler in previous.items():

@@ -21,8 +21,9 @@ RECORDER_STOP_TIMEOUT = 15.0   # [s] for it to close the bag after SIGINT, then 
 RECORDER_DISCOVERY_PERIOD = 0.1  # [s] its graph polling period
 
 
-def twin_topics(plant):
-    """Every topic of the plant's twin (``nodes.interface``).
+def twin_topics(plant, layout="nodes"):
+    """Every topic of the plant's twin (``nodes.interface``); the ``composed`` layout has no
+    SupplyPressure topics (its units and their supply share a process).
 
     Returns
     -------
@@ -43,8 +44,9 @@ def twin_topics(plant):
             topics += [(i.valve_command_topic(m, u), ValveCommand, i.COMMAND_QOS),
                        (i.state_topic(m, u), ActuatorState, i.STATE_QOS),
                        (i.supply_draw_topic(m, u), SupplyDraw, i.DRAW_QOS),
-                       (i.supply_topic(m, u), SupplyPressure, i.SUPPLY_QOS),
                        (i.cycle_report_topic(m, u), CycleReport, i.REPORT_QOS)]
+            if layout != "composed":
+                topics.append((i.supply_topic(m, u), SupplyPressure, i.SUPPLY_QOS))
         topics += [(i.distribution_topic(m), DistributionState, i.STATE_QOS),
                    (i.machine_energy_topic(m), MachineEnergy, i.REPORT_QOS)]
     topics += [(i.PLANT_ENERGY_TOPIC, PlantEnergy, i.REPORT_QOS),

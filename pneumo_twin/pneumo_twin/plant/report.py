@@ -71,6 +71,7 @@ def report_data(runner):
     return _clean({
         "plant": runner.plant.name, "config": runner.config_path,
         "mode": "processes" if runner.processes else "single-process",
+        "layout": runner.layout,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(runner.started_wall)),
         "wall_time_s": time.time() - runner.started_wall,
         "stopped_by": runner.stop_reason,

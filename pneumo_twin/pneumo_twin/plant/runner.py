@@ -1,12 +1,15 @@
-"""``PlantRunner``: start, watch and stop a plant twin, in one process or one per node.
+"""``PlantRunner``: start, watch and stop a plant twin, in one process or several.
 
-Per machine: one ``distribution_node``, one ``actuator_node`` per unit and one
-``cycle_controller``; one ``compressor_node`` for the plant; and, in this process, a monitor
-node (``nodes/monitor.py``) that prints the per-cycle energy table and gathers the report. In
-one process every node runs in one executor (``nodes.common.make_executor``); with processes
-the installed executables (``lib/pneumo_twin/<node>``, where ``ros2 run`` finds them) run with
-``--ros-args -r __node:=NAME -p NAME:=VALUE``, from the same configuration; the actuators at a
-raised CPU priority (nice -10) where the system allows it.
+Layouts (``plant.specs.LAYOUTS``): ``composed`` (the default) runs each machine as one
+``machine_node`` (its units, its distribution and the controller stand-in in one process,
+stepped by one timer, coupled as offline); ``nodes`` runs one ``actuator_node`` per unit, one
+``distribution_node`` and one ``cycle_controller`` per machine. Both have one
+``compressor_node`` for the plant and, in this process, a monitor node (``nodes/monitor.py``)
+that prints the per-cycle energy table and gathers the report. In one process every node runs
+in one executor (``nodes.common.make_executor``); with processes the installed executables
+(``lib/pneumo_twin/<node>``, where ``ros2 run`` finds them) run with
+``--ros-args -r __node:=NAME -p NAME:=VALUE``, from the same configuration; the actuators and
+machines at a raised CPU priority (nice -10) where the system allows it.
 
 Stopping: after N cycles of every unit, after S seconds of cycling, or on request (SIGINT /
 SIGTERM in ``run``). Child processes get SIGINT (their nodes publish a last cumulative mass),
@@ -40,6 +43,8 @@ from pneumo_twin.plant.supervision import (REALTIME_NICE, STOP_TIMEOUT, PlantErr
 __all__ = ["PlantRunner", "SINGLE_PROCESS_DISTRIBUTION_RATE"]
 
 SINGLE_PROCESS_DISTRIBUTION_RATE = 250.0  # [Hz], see PlantRunner
+_STOP_ORDER = (("controller", "actuator", "machine"), ("distribution", "compressor"))
+"""Stopped producers first, so that the consumers receive the units' last cumulative masses."""
 
 
 class PlantRunner:
@@ -50,7 +55,9 @@ class PlantRunner:
     plant : Plant
     config_path : str
     processes : bool
-        One process per node (True) or all in this process.
+        One process per node, or per composed machine (True), or all in this process.
+    layout : {"composed", "nodes"}
+        ``plant.specs.LAYOUTS``: one process per machine or one node per unit.
     cycles : int, optional
         Stop after this many cycles of every unit.
     duration : float, optional
@@ -65,20 +72,21 @@ class PlantRunner:
 
     def __init__(self, plant, config_path, *, processes=False, cycles=None, duration=None,
                  settings=(), print_table=True, supply_model=None, grid_spacing=None,
-                 log_dir=None, out=sys.stdout, record_dir=None):
-        if not processes:
+                 log_dir=None, out=sys.stdout, record_dir=None, layout="composed"):
+        if not processes and layout == "nodes":
             # one GIL: shorter distribution ticks keep the actuators' ticks on time
             settings = [("distribution", "rate", SINGLE_PROCESS_DISTRIBUTION_RATE)] \
                 + list(settings)
         self.plant = plant
         self.config_path = str(config_path)
         self.processes = processes
+        self.layout = layout
         self.cycles = cycles
         self.duration = duration
         self.out = out
         self.specs = plant_specs(plant, self.config_path, cycles=cycles or 0,
                                  settings=settings, supply_model=supply_model,
-                                 grid_spacing=grid_spacing)
+                                 grid_spacing=grid_spacing, layout=layout)
         self.monitor = Monitor(plant, print_table=print_table, out=out)
         self.children = []
         self.nodes = []
@@ -112,7 +120,7 @@ class PlantRunner:
             for name, value in spec.params.items():
                 args += ["-p", f"{name}:={ros_value(value)}"]
             log = open(self.log_dir / f"{spec.name}.log", "w")
-            nice = REALTIME_NICE if spec.kind == "actuator" else 0
+            nice = REALTIME_NICE if spec.kind in ("actuator", "machine") else 0
             env = dict(os.environ, PYTHONUNBUFFERED="1")
             if self.recording is not None:   # each node waits for it before publishing
                 env[RECORDER_ENV] = self.recording.node_name
@@ -138,7 +146,7 @@ class PlantRunner:
         self.cpu_seconds = self.child_cpu_seconds()
         self.cpu_wall = time.time() - self.started_wall
         deadline = time.monotonic() + STOP_TIMEOUT
-        for kinds in (("controller", "actuator"), ("distribution", "compressor")):
+        for kinds in _STOP_ORDER:
             group = [(spec, child) for spec, child in self.children if spec.kind in kinds]
             for _, child in group:
                 if child.poll() is None:
@@ -161,13 +169,16 @@ class PlantRunner:
         from pneumo_twin.nodes.compressor_node import CompressorNode
         from pneumo_twin.nodes.cycle_controller import CycleController
         from pneumo_twin.nodes.distribution_node import DistributionNode
+        from pneumo_twin.nodes.machine_node import build_machine
 
         classes = {"actuator": ActuatorNode, "distribution": DistributionNode,
-                   "compressor": CompressorNode, "controller": CycleController}
+                   "compressor": CompressorNode, "controller": CycleController,
+                   "machine": build_machine}
         for spec in self.specs:
             overrides = [Parameter(name, value=value) for name, value in spec.params.items()]
-            self.nodes.append(classes[spec.kind](spec.name, context=context,
-                                                 parameter_overrides=overrides))
+            built = classes[spec.kind](spec.name, context=context,
+                                       parameter_overrides=overrides)
+            self.nodes.append((spec, list(built) if isinstance(built, list) else [built]))
 
     def start(self):
         """Start the nodes (and the monitor) in a context of this runner."""
@@ -201,7 +212,7 @@ class PlantRunner:
                 raise PlantError(str(error).splitlines()[0]) from None
             if self.recording is not None:
                 self._wait_for_recorder()
-            for node in self.nodes:
+            for node in self._all_nodes():
                 self.executor.add_node(node)
 
     def _wait_for_recorder(self):
@@ -210,13 +221,16 @@ class PlantRunner:
 
         deadline = time.monotonic() + RECORDER_WAIT_TIMEOUT
         missing = []
-        for node in self.nodes:
+        for node in self._all_nodes():
             missing += wait_for_recorder(node, self.recording.node_name,
                                          max(0.0, deadline - time.monotonic()), self._stop)
         if missing and not self._stop.is_set():
             print(f"pneumo-twin: warning: the recorder has not subscribed within "
                   f"{RECORDER_WAIT_TIMEOUT:g} s to {', '.join(sorted(set(missing)))}; "
                   "publishing unrecorded", file=sys.stderr)
+
+    def _all_nodes(self):
+        return [node for _, nodes in self.nodes for node in nodes]
 
     def spin_once(self, timeout=0.05):
         """Process what is ready and check the stop conditions."""
@@ -243,19 +257,22 @@ class PlantRunner:
             # to seconds late; waiting for it, node after node, would stop the draws for longer
             # than their liveliness lease (1 s), and the consumers would report the units
             # lost. It gets the last messages all the same: the writers live on (the spins).
-            for kinds in (("controller", "actuator"), ("distribution", "compressor")):
-                for spec, node in zip(self.specs, self.nodes):
-                    finish = getattr(node, "finish", None)
-                    if spec.kind in kinds and finish is not None and context.ok():
-                        finish(timeout=0.0)
-                        # as a stopped process: nothing after its last draw and diagnostics
+            for kinds in _STOP_ORDER:
+                for spec, nodes in self.nodes:
+                    if spec.kind not in kinds:
+                        continue
+                    for node in nodes:      # as a stopped process: no timer after finish
                         for timer in node.timers:
                             timer.cancel()
+                    for node in nodes:
+                        finish = getattr(node, "finish", None)
+                        if finish is not None and context.ok():
+                            finish(timeout=0.0)
                 if context.ok():
                     self.spin_for(0.2)
         if context.ok():
             self.spin_for(0.3)
-        for node in [*self.nodes, self.monitor.node]:
+        for node in [*self._all_nodes(), self.monitor.node]:
             if node is not None:
                 self.executor.remove_node(node)
                 node.destroy_node()

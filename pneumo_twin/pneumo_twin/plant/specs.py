@@ -1,24 +1,32 @@
 """What a plant is made of, as nodes to start: ``NodeSpec``, ``plant_specs``, ``parse_settings``.
 
 ``--set TARGET:NAME=VALUE`` sets a node parameter: TARGET is a unit name (its actuator),
-``actuators``, ``distribution``, ``compressor`` or ``controller``; VALUE is parsed as YAML
-(``3``, ``0.05``, ``true``, ``text``).
+``actuators``, ``distribution``, ``compressor`` or ``controller`` (in the ``composed`` layout the
+last but one and the units' own settings go to the machine node); VALUE is parsed as YAML
+(``3``, ``0.05``, ``true``, ``text``). A name the node does not declare is refused.
 
-Offers: NodeSpec, plant_specs, parse_settings, ros_value.
+Offers: NodeSpec, plant_specs, parse_settings, ros_value, LAYOUTS.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["NodeSpec", "plant_specs", "parse_settings", "ros_value"]
+__all__ = ["NodeSpec", "plant_specs", "parse_settings", "ros_value", "LAYOUTS"]
+
+
+LAYOUTS = ("composed", "nodes")
+"""``composed``: one ``machine_node`` per machine (its units, its distribution and the
+controller stand-in in one process, stepped by one timer, coupled as offline) and the
+compressor; ``nodes``: one node per unit, distribution and controller (each a process with
+``--processes``), the units holding their supply pressure through the supply filter."""
 
 
 @dataclass
 class NodeSpec:
-    """One node of the plant: executable, node name and parameter overrides."""
+    """One node (or composed machine) of the plant: executable, node name, parameters."""
 
-    kind: str                      # actuator, distribution, compressor, controller
+    kind: str                      # machine, actuator, distribution, compressor, controller
     executable: str
     name: str
     params: dict = field(default_factory=dict)
@@ -26,8 +34,18 @@ class NodeSpec:
     unit: str = ""
 
 
+def _params_of(kind):
+    """Parameter names a node kind declares (its ``PARAMS``)."""
+    from importlib import import_module
+
+    module = {"machine": "machine_node", "actuator": "actuator_node",
+              "distribution": "distribution_node", "controller": "cycle_controller",
+              "compressor": "compressor_node"}[kind]
+    return {param.name for param in import_module(f"pneumo_twin.nodes.{module}").PARAMS}
+
+
 def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
-                grid_spacing=None):
+                grid_spacing=None, layout="composed"):
     """The ``NodeSpec`` s of a plant (configuration order).
 
     Parameters
@@ -36,12 +54,23 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
     config_path : str
         Path given to every node's ``config`` parameter.
     cycles : int
-        ``cycles`` of every cycle controller (0 = forever).
+        ``cycles`` of every cycle controller (0 = forever; ``nodes`` layout).
     settings : sequence of (target, name, value)
-        Extra parameters (see the module docstring).
+        Extra parameters (see the module docstring). In the ``composed`` layout a unit target
+        sets ``<unit>.<name>`` of its machine node, ``actuators``, ``distribution`` and
+        ``controller`` the machine nodes' parameters.
     supply_model, grid_spacing : optional
-        Distribution overrides.
+        Supply overrides.
+    layout : {"composed", "nodes"}
+        See ``LAYOUTS``.
+
+    Raises
+    ------
+    ValueError
+        For a setting no node takes (unknown target or parameter name), in one line.
     """
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout {layout!r}: must be one of {', '.join(LAYOUTS)}")
     specs = []
     for machine in plant.machines:
         base = {"config": str(config_path), "machine": machine.name}
@@ -50,6 +79,10 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
             dist["supply_model"] = supply_model
         if grid_spacing:
             dist["grid_spacing"] = float(grid_spacing)
+        if layout == "composed":
+            specs.append(NodeSpec("machine", "machine_node", f"{machine.name}_distribution",
+                                  dist, machine.name))
+            continue
         specs.append(NodeSpec("distribution", "distribution_node",
                               f"{machine.name}_distribution", dist, machine.name))
         for unit in machine.units:
@@ -61,14 +94,30 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
                               dict(base, cycles=int(cycles)), machine.name))
     specs.append(NodeSpec("compressor", "compressor_node", "plant_compressor",
                           {"config": str(config_path)}))
+    units = {unit.name: machine.name for machine, unit in plant.units()}
     for target, name, value in settings:
-        matched = [s for s in specs if target == s.unit or target == s.kind
-                   or (target == "actuators" and s.kind == "actuator")]
+        key = name
+        if layout == "composed" and target in units:
+            matched = [s for s in specs if s.kind == "machine" and s.machine == units[target]]
+            key = f"{target}.{name}"
+            known = {"drop_every_n_draw"}
+        else:
+            kinds = {"actuators": "actuator", "distribution": "distribution",
+                     "controller": "controller", "compressor": "compressor"}
+            kind = kinds.get(target)
+            if layout == "composed" and kind in ("actuator", "distribution", "controller"):
+                kind = "machine"
+            matched = [s for s in specs if (kind is not None and s.kind == kind)
+                       or (layout == "nodes" and target == s.unit)]
+            known = set().union(*(_params_of(s.kind) for s in matched)) if matched else set()
         if not matched:
             raise ValueError(f"--set {target}:{name}: no node {target!r} (a unit name, "
                              f"actuators, distribution, compressor or controller)")
+        if name not in known:
+            raise ValueError(f"--set {target}:{name}: {target} has no parameter {name!r} "
+                             f"(it has: {', '.join(sorted(known))})")
         for spec in matched:
-            spec.params[name] = value
+            spec.params[key] = value
     return specs
 
 
