@@ -1,5 +1,5 @@
-"""``pneumo-twin run`` (the main job) in one process: live table, report.json, plots and the
-bag (recording is on by default)."""
+"""``pneumo-twin run`` (the main job, one process per machine): live table, report.json, plots
+and the bag (recording is on by default)."""
 from __future__ import annotations
 
 import json
@@ -23,7 +23,8 @@ def test_run_prints_the_table_and_writes_the_report(tmp_path, ros_env):
     for unit in ("unit_a", "unit_b", "unit_c"):
         assert any(row[:2] == [f"machine_1/{unit}", "1"] for row in rows), result.stdout
     data = json.loads((out / "report.json").read_text())
-    assert data["mode"] == "single-process" and data["stopped_by"] == "cycles"
+    assert data["layout"] == "composed" and data["mode"] == "processes"
+    assert data["stopped_by"] == "cycles"
     for unit, entry in data["units"].items():
         cycle = entry["cycles"][0]
         assert cycle["air_mass"] > 1e-3 and cycle["energy"] > 100.0, (unit, cycle)

@@ -147,6 +147,9 @@ class LiveMachine:
         Where the valve commands come from (``CONTROLLERS``).
     start_time : float
         First forward switch of every unit with the ``work_cycle`` controller [s].
+    cycles : int, optional
+        With the ``work_cycle`` controller, play this many cycles per unit, then hold (the
+        last cycle is closed ``stop_time`` after its rear contact); None: without end.
     sample_period : float
         Spacing of the units' output samples (cumulative mass, state) [s].
     block : float, optional
@@ -164,7 +167,7 @@ class LiveMachine:
 
     def __init__(self, plant, machine, *, controller="work_cycle", start_time=0.0,
                  sample_period=DEFAULT_COUPLING_INTERVAL, block=None, ideal_block=0.01,
-                 **options):
+                 cycles=None, **options):
         if controller not in CONTROLLERS:
             raise DomainError("controller", controller, "one of " + ", ".join(CONTROLLERS))
         if isinstance(machine, str):
@@ -181,7 +184,8 @@ class LiveMachine:
         if controller == "work_cycle":
             controllers = [WorkCycleController(unit.work_cycle.dwell_time,
                                                unit.work_cycle.stop_time,
-                                               start_time=start_time) for unit in units]
+                                               start_time=start_time, cycles=cycles)
+                           for unit in units]
         else:
             controllers = [StampedCommands() for _ in units]
         self.outputs = [UnitOutput() for _ in units]
@@ -211,16 +215,17 @@ class LiveMachine:
         """Advance by whole blocks as far as ``time`` [s]; return the blocks run."""
         blocks = self.simulation.advance_to(time)
         self.blocks += blocks
-        if self.controller_kind == "stamped" and blocks:
+        if blocks:
+            # end markers close a cycle at the end of the block that holds them
             now = self.time
             for j, controller in enumerate(self.simulation.controllers):
                 for _ in controller.take_end_markers(now):
                     record = self.simulation.trackers[j].close(now,
                                                                self.simulation.models[j].totals)
                     if record is not None:
-                        self.simulation.records[self.unit_names[j]].append(record)
                         self.outputs[j].records.append(record)
-                controller.forget_before(now)
+                if self.controller_kind == "stamped":
+                    controller.forget_before(now)
         for records in self.simulation.records.values():
             records.clear()       # handed out in the outputs: memory stays bounded
         return blocks

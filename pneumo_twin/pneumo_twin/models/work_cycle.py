@@ -62,6 +62,10 @@ class WorkCycleController:
         Stop t_s at the rear end-stop >= 0 [s].
     start_time : float
         Time of the first forward switch [s]; u = 0 before it.
+    cycles : int, optional
+        Play this many cycles, then keep u = 0: the last cycle ends ``stop_time`` after its
+        rear contact (``end_time``), where the next forward switch would have been. None:
+        without end.
 
     Notes
     -----
@@ -69,19 +73,23 @@ class WorkCycleController:
     an earlier history when the model moves its integrator back (see ``ValveController``).
     """
 
-    def __init__(self, dwell_time, stop_time, start_time=0.0):
+    def __init__(self, dwell_time, stop_time, start_time=0.0, cycles=None):
         for name, value in (("work_cycle.dwell_time", dwell_time),
                             ("work_cycle.stop_time", stop_time)):
             if not (math.isfinite(value) and value >= 0.0):
                 raise DomainError(name, value, ">= 0 s")
+        if cycles is not None and int(cycles) < 1:
+            raise DomainError("cycles", cycles, ">= 1 or None")
         self.dwell_time = float(dwell_time)
         self.stop_time = float(stop_time)
+        self.cycles = None if cycles is None else int(cycles)
         self._state = {
             "phase": "waiting", "command": 0.0, "next_time": float(start_time),
             "next_command": 1.0, "forward_switch_times": [], "backward_switch_times": [],
-            "front_contact_times": [], "rear_contact_times": [],
+            "front_contact_times": [], "rear_contact_times": [], "end_time": math.inf,
         }
         self._history = []
+        self._end_taken = False
 
     @property
     def phase(self):
@@ -150,8 +158,24 @@ class WorkCycleController:
             self._remember(time)
             state["phase"] = "stop"
             state["rear_contact_times"].append(time)
-            state["next_time"] = time + self.stop_time
-            state["next_command"] = 1.0
+            if self.cycles is not None and len(state["forward_switch_times"]) >= self.cycles:
+                state["end_time"] = time + self.stop_time     # no further cycle
+            else:
+                state["next_time"] = time + self.stop_time
+                state["next_command"] = 1.0
+
+    @property
+    def end_time(self):
+        """End of the last of ``cycles`` cycles [s] (inf until known, or without a limit)."""
+        return self._state["end_time"]
+
+    def take_end_markers(self, until):
+        """``[end_time]`` once the played cycles ended by ``until`` [s], else ``[]`` (the
+        caller closes the last cycle there)."""
+        if self._end_taken or self.end_time > until:
+            return []
+        self._end_taken = True
+        return [self.end_time]
 
     def rewind(self, time):
         """Forget every switch and contact after ``time`` [s]."""

@@ -82,6 +82,9 @@ PARAMS = PLANT_PARAMS + (
           "[s]", floats=(1e-4, 0.1)),
     Param("distribution_state_rate", 10.0, "DistributionState rate [Hz]",
           floats=(0.1, 1000.0), read_only=False),
+    Param("cycles", 0, "work cycles per unit of the work_cycle controller, 0 = without end; "
+                       "the last one ends t_s after its rear contact [-]",
+          integers=(0, 100_000_000)),
     Param("start_delay", 1.0, "model time of the first forward switch of the work_cycle "
                               "controller [s]", floats=(0.0, 60.0)),
     Param("relative_tolerance", 1e-5, "integrator local error tolerance [-]",
@@ -207,15 +210,6 @@ class UnitNode(Node):
                       supply_pressure=float(self.live.supply_state()[0][self.index]))
         return level, message, values
 
-    def finish(self, timeout=1.0):
-        """The last cumulative mass and diagnostics; wait up to ``timeout`` [s] each for their
-        delivery (0: no wait)."""
-        self.publish_draw(final=True)
-        if timeout > 0:
-            from rclpy.duration import Duration
-
-            self.draw_pub.wait_for_all_acked(Duration(seconds=timeout))
-        self.diagnostics.flush(timeout)
 
 
 class ControllerNode(Node):
@@ -250,9 +244,6 @@ class ControllerNode(Node):
                   for j, name in enumerate(live.unit_names)}
         return "OK", "playing work cycles", values
 
-    def finish(self, timeout=1.0):
-        """The last diagnostics (their published counts final)."""
-        self.diagnostics.flush(timeout)
 
 
 class MachineNode(Node):
@@ -289,6 +280,7 @@ class MachineNode(Node):
             options["grid_spacing"] = values["grid_spacing"]
         self.live = LiveMachine(self.plant, machine, controller=values["controller"],
                                 start_time=values["start_delay"],
+                                cycles=int(values["cycles"]) or None,
                                 sample_period=values["draw_sample_period"], **options)
         self.machine = self.live.machine
         specific_energy = plant_specific_energy(self.plant, selection.config_dir)
@@ -463,9 +455,26 @@ class MachineNode(Node):
         return level, message, values
 
     def finish(self, timeout=1.0):
-        """The last DistributionState and diagnostics."""
+        """The machine's last messages: every unit's last cumulative mass and state, the last
+        DistributionState, then every node's diagnostics (their published counts final); wait
+        up to ``timeout`` [s] in all for their delivery (0: no wait)."""
+        for unit in self.units:
+            unit.publish_draw(final=True)
+            unit.publish_state()
         self.publish_state()
-        self.diagnostics.flush(timeout)
+        nodes = self.nodes
+        for node in nodes:
+            node.diagnostics.publish()
+        if timeout > 0:
+            from rclpy.duration import Duration
+
+            deadline = time.monotonic() + timeout
+            for node in nodes:
+                for publisher in node.publishers:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        return
+                    publisher.wait_for_all_acked(Duration(seconds=left))
 
 
 def build_machine(node_name="machine_node", *, context=None, parameter_overrides=None):

@@ -54,7 +54,7 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
     config_path : str
         Path given to every node's ``config`` parameter.
     cycles : int
-        ``cycles`` of every cycle controller (0 = forever; ``nodes`` layout).
+        ``cycles`` of every cycle controller or machine's stand-in (0 = forever).
     settings : sequence of (target, name, value)
         Extra parameters (see the module docstring). In the ``composed`` layout a unit target
         sets ``<unit>.<name>`` of its machine node, ``actuators``, ``distribution`` and
@@ -81,7 +81,7 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
             dist["grid_spacing"] = float(grid_spacing)
         if layout == "composed":
             specs.append(NodeSpec("machine", "machine_node", f"{machine.name}_distribution",
-                                  dist, machine.name))
+                                  dict(dist, cycles=int(cycles)), machine.name))
             continue
         specs.append(NodeSpec("distribution", "distribution_node",
                               f"{machine.name}_distribution", dist, machine.name))
