@@ -1,27 +1,33 @@
-"""Speed of the ROS plant twin: CPU per actuator node at real time, and how many actuation
-units this machine keeps in real time, in one process and as one process per node.
+"""Capacity of the ROS plant twin: how many actuation units this machine keeps in real time.
 
-Offers: ``run(format="table" | "json")``, ``scaled_plant_file``, ``trial``.
+Offers: ``run(format="table" | "json")``, ``scaled_plant_file``, ``trial``,
+``composed_trial``.
 
 Method
 ------
-A plant of one machine with N actuation units (the default plant's units A, B, C repeated,
-renamed ``unit_00``, ``unit_01``, ...; ideal supply, so that the actuator nodes are what is
-measured) runs with its distribution, compressor and cycle controller for ``WINDOW`` seconds
-of work cycles. A trial keeps real time when, for every actuator, 99 % of the ticks end with
-a lag (clock at the end of a tick minus the model time it reached) under 5 ms, 99 % start
-less than 5 ms late, and at most 1 % are overruns (lag or tick delay above 5 ms), counted from
-the first valve command. The largest lag is reported beside: on this shared machine every
-process is now and then held off the CPU for 10-20 ms, all at once, whatever runs. N grows
-over ``ONE_PROCESS_COUNTS`` / ``PROCESS_COUNTS`` until a trial fails; the largest passing N is
-reported. CPU per unit: the CPU time of each actuator process over the window (processes),
-and the whole process's CPU over the window divided by N (one process). The extended supply
-of the default plant (3 units, grid 0.02 m) is measured apart: its distribution node's CPU.
+Composed layout (the default of ``pneumo-twin plant``): a plant of N actuation units in
+machines of at most ``MACHINE_UNITS`` (the default plant's units A, B, C repeated; each
+machine with the default machine's supply: extended, on the 40 mm live grid, line coupling as
+offline; or the ideal supply), one ``machine_node`` process per machine and the compressor.
+N grows (3, 6, 12, 24, ... doubling, no cap) until a trial fails real time: for every machine,
+99 % of the ticks end with a lag (clock at the end of a tick minus the model time reached)
+under 5 ms, 99 % start less than 5 ms late, and at most 1 % are overruns, over ``WINDOW``
+seconds of work cycles after the first valve command. The largest passing N is
+``max_units_in_real_time`` (best of the modes measured). ``cpu_per_unit_breakdown`` is measured
+in the machine processes over the window, per unit: ``integration`` (the co-simulation of the
+units and their supply, main thread), ``publishing`` (messages built and published),
+``executor_timers`` (the rest of the main thread: the executor, timers, diagnostics) and
+``other`` (the process's other threads: DDS); ``rss_per_unit_mb`` the resident memory of the
+machine processes over N.
+
+Node-per-unit layout (``--layout nodes``, the former default) beside it, ideal supply, in one
+process and one process per node (``ONE_PROCESS_COUNTS``, ``PROCESS_COUNTS``), with the keys of
+earlier versions of this benchmark.
 
 The machine is shared and noisy (other work on its 2 cores shows up as lag); the figures are
-those of one run. Bounded: about 1.5 to 2 minutes.
+those of one run, with the load average printed beside them.
 
-Run as ``python -m pneumo_twin.bench.plant_bench [--json]``.
+Run as ``pneumo-twin bench plant [--format json]``.
 """
 
 from __future__ import annotations
@@ -34,19 +40,28 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["run", "scaled_plant_file", "trial", "WINDOW", "LAG_LIMIT"]
+__all__ = ["run", "scaled_plant_file", "trial", "composed_trial", "WINDOW", "LAG_LIMIT",
+           "MACHINE_UNITS"]
 
 WINDOW = 4.0                 # [s] of work cycles measured per trial
 LAG_LIMIT = 5e-3             # [s]
 OVERRUN_FRACTION = 0.01
 ONE_PROCESS_COUNTS = (6, 12, 18, 24)
 PROCESS_COUNTS = (6, 12, 18)
-ONE_PROCESS_BUDGET = 45.0    # [s] from the start: no new one-process trial after this
-TIME_BUDGET = 90.0           # [s] from the start: no new trial at all after this
+ONE_PROCESS_BUDGET = 45.0    # [s] of node-per-unit one-process trials at most
+TIME_BUDGET = 90.0           # [s] of node-per-unit trials at most
+MACHINE_UNITS = 12           # most units per machine of the composed trials
+COMPOSED_START = 3           # first N of the composed search (then doubling)
+START_TIMEOUT = 120.0        # [s] for a plant's processes to start
 
 
-def scaled_plant_file(count, directory, supply_model="ideal"):
-    """Write the default plant with ``count`` units into ``directory``; return its path."""
+def scaled_plant_file(count, directory, supply_model="ideal", machine_units=None):
+    """Write the default plant with ``count`` units into ``directory``; return its path.
+
+    The units are the default plant's A, B, C repeated (``unit_00``, ``unit_01``, ...); with
+    ``machine_units``, in machines of at most that many units (``m00``, ``m01``, ...), each a
+    copy of the default machine (its supply included); else all in one machine.
+    """
     import yaml
 
     from pneumo_twin.config import default_config_path
@@ -54,18 +69,121 @@ def scaled_plant_file(count, directory, supply_model="ideal"):
     source = default_config_path()
     document = yaml.safe_load(source.read_text())
     plant = document["plant"]
-    machine = plant["machines"][0]
-    base = machine["units"]
-    machine["units"] = [dict(base[k % len(base)], name=f"unit_{k:02d}") for k in range(count)]
-    machine["supply_model"] = supply_model
-    plant["machines"] = [machine]
+    template = plant["machines"][0]
+    base = template["units"]
+    per_machine = machine_units or count
+    machines = []
+    for first in range(0, count, per_machine):
+        machine = dict(template, supply_model=supply_model,
+                       units=[dict(base[k % len(base)], name=f"unit_{k:02d}")
+                              for k in range(first, min(count, first + per_machine))])
+        if machine_units:
+            machine["name"] = f"m{first // per_machine:02d}"
+        machines.append(machine)
+    plant["machines"] = machines
     record = plant["compressor"]["specific_power"].get("record")
     if record and not Path(record).is_absolute():
         plant["compressor"]["specific_power"]["record"] = str(
             (source.resolve().parent / record).resolve())
-    path = Path(directory) / f"plant_{count}_{supply_model}.yaml"
+    path = Path(directory) / f"plant_{count}_{supply_model}_{per_machine}.yaml"
     path.write_text(yaml.safe_dump(document, sort_keys=False))
     return path
+
+
+def _rss_mb(pid):
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
+
+
+def _machine_values(runner, machine):
+    return runner.monitor.diagnostics.get(f"pneumo_twin/{machine}/distribution",
+                                          {}).get("values", {})
+
+
+def composed_trial(count, directory, supply_model="extended", window=WINDOW):
+    """Run ``count`` units in the composed layout (machines of ``MACHINE_UNITS``); return
+    the figures of the trial (a dict)."""
+    from pneumo_twin.config import load_plant
+    from pneumo_twin.plant.runner import PlantRunner
+
+    path = scaled_plant_file(count, directory, supply_model, machine_units=MACHINE_UNITS)
+    plant = load_plant(path)
+    names = [m.name for m in plant.machines]
+    runner = PlantRunner(plant, str(path), processes=True, print_table=False,
+                         log_dir=Path(directory) / f"logs_c{count}_{supply_model}",
+                         layout="composed")
+    result = {"units": count, "machines": len(names), "layout": "composed",
+              "supply_model": supply_model}
+    started = time.monotonic()
+    runner.start()
+    try:
+        def counting():
+            return all(float(_machine_values(runner, m).get("ticks", 0)) > 0
+                       and float(_machine_values(runner, m).get("model_time", 0))
+                       > 1.2 for m in names)
+        while len(runner.monitor.states_seen) < count or not counting():
+            if time.monotonic() - started > START_TIMEOUT:
+                result["error"] = f"the plant did not start within {START_TIMEOUT:g} s"
+                return result
+            runner.executor.spin_once(timeout_sec=0.05)
+        result["start_s"] = time.monotonic() - started
+        before = {m: dict(_machine_values(runner, m)) for m in names}
+        t0 = time.monotonic()
+        runner.spin_for(window + 1.1)        # diagnostics come once a second
+        after = {m: dict(_machine_values(runner, m)) for m in names}
+        span = time.monotonic() - t0
+        rss = [_rss_mb(child.pid) for spec, child in runner.children if spec.kind == "machine"]
+    finally:
+        runner.stop()
+    final = {m: _machine_values(runner, m) for m in names}
+    p99 = [float(final[m].get("lag_p99", "nan")) for m in names]
+    delays = [float(final[m].get("tick_delay_p99", "nan")) for m in names]
+    fractions = [int(final[m].get("overruns", 0)) / max(1, int(final[m].get("ticks", 1)))
+                 for m in names]
+    behind = [float(final[m].get("behind", "nan")) for m in names]
+    result.update(lag_p99_ms=1e3 * max(p99), tick_delay_p99_ms=1e3 * max(delays),
+                  max_lag_ms=1e3 * max(float(final[m].get("max_lag", "nan")) for m in names),
+                  overruns=sum(int(final[m].get("overruns", 0)) for m in names),
+                  worst_overrun_fraction=max(fractions), behind_s=max(behind))
+    result["real_time"] = bool(max(p99) < LAG_LIMIT and max(delays) < LAG_LIMIT
+                               and max(fractions) <= OVERRUN_FRACTION)
+    breakdown = {"integration": 0.0, "publishing": 0.0, "executor_timers": 0.0, "other": 0.0}
+    elapsed = 0.0
+    for m in names:
+        a, b = before[m], after[m]
+        if not a or not b:
+            continue
+        d = {key: float(b[key]) - float(a[key]) for key in
+             ("cpu_integration", "cpu_publishing", "cpu_main_thread", "cpu_process")}
+        elapsed = max(elapsed, float(b["model_time"]) - float(a["model_time"]))
+        breakdown["integration"] += d["cpu_integration"]
+        breakdown["publishing"] += d["cpu_publishing"]
+        breakdown["executor_timers"] += (d["cpu_main_thread"] - d["cpu_integration"]
+                                         - d["cpu_publishing"])
+        breakdown["other"] += d["cpu_process"] - d["cpu_main_thread"]
+    seconds = elapsed if elapsed > 0 else span
+    result["cpu_per_unit_breakdown"] = {k: v / seconds / count for k, v in breakdown.items()}
+    result["cpu_per_unit"] = sum(result["cpu_per_unit_breakdown"].values())
+    rss = [r for r in rss if r is not None]
+    result["rss_per_unit_mb"] = sum(rss) / count if rss else None
+    result["rss_per_machine_process_mb"] = sum(rss) / len(rss) if rss else None
+    return result
+
+
+def _composed_search(directory, supply_model):
+    trials, best, count = [], 0, COMPOSED_START
+    while True:
+        result = composed_trial(count, directory, supply_model)
+        trials.append(result)
+        if not result.get("real_time"):
+            return best, trials
+        best = count
+        count *= 2
 
 
 def trial(count, processes, directory, supply_model="ideal", window=WINDOW):
@@ -76,7 +194,8 @@ def trial(count, processes, directory, supply_model="ideal", window=WINDOW):
     path = scaled_plant_file(count, directory, supply_model)
     plant = load_plant(path)
     runner = PlantRunner(plant, str(path), processes=processes, print_table=False,
-                         log_dir=Path(directory) / f"logs_{count}_{int(processes)}")
+                         log_dir=Path(directory) / f"logs_{count}_{int(processes)}",
+                         layout="nodes")
     started = time.monotonic()
     runner.start()
     result = {"units": count, "processes": processes, "supply_model": supply_model}
@@ -151,12 +270,31 @@ def run(format="table"):
     """Run the benchmark and print a table (``format="table"``) or one JSON object."""
     start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="pneumo-plant-bench-") as directory:
+        best_ext, composed_ext = _composed_search(directory, "extended")
+        best_ideal, composed_ideal = _composed_search(directory, "ideal")
         extended = trial(3, True, directory, supply_model="extended")
+        nodes_start = time.monotonic()
         best_one, one = _search(ONE_PROCESS_COUNTS, False, directory,
-                                start + ONE_PROCESS_BUDGET)
-        best_proc, proc = _search(PROCESS_COUNTS, True, directory, start + TIME_BUDGET)
+                                nodes_start + ONE_PROCESS_BUDGET)
+        best_proc, proc = _search(PROCESS_COUNTS, True, directory, nodes_start + TIME_BUDGET)
     per_unit = [t["cpu_per_unit"] for t in proc if "cpu_per_unit" in t]
+    modes = {"composed_extended": best_ext, "composed_ideal": best_ideal,
+             "nodes_one_process": best_one, "nodes_processes": best_proc}
+    best_mode = max(modes, key=modes.get)
+    passing = [t for t in composed_ext + composed_ideal if t.get("real_time")]
+    reference = max(passing, key=lambda t: t["units"]) if passing else \
+        (composed_ext + composed_ideal)[0]
     result = {
+        "max_units_in_real_time": modes[best_mode],
+        "max_units_in_real_time_mode": best_mode,
+        "max_units_in_real_time_composed_extended": best_ext,
+        "max_units_in_real_time_composed_ideal": best_ideal,
+        "cpu_per_unit_breakdown": reference.get("cpu_per_unit_breakdown"),
+        "cpu_per_unit_breakdown_trial": {k: reference.get(k) for k in
+                                         ("units", "machines", "supply_model")},
+        "rss_per_unit_mb": reference.get("rss_per_unit_mb"),
+        "trials_composed_extended": composed_ext,
+        "trials_composed_ideal": composed_ideal,
         "cpu_per_unit": min(per_unit) if per_unit else None,
         "cpu_per_unit_one_process": one[0]["cpu_per_unit"] if one else None,
         "max_units_in_real_time_one_process": best_one,
@@ -174,18 +312,27 @@ def run(format="table"):
     if format == "json":
         print(json.dumps(result, indent=1))
         return result
-    print("plant twin: actuator nodes at real time (lag and tick delay p99 < 5 ms, <= 1 % "
-          "overruns), ideal supply")
-    print(f"  CPU per actuator node (own process):        {_pct(result['cpu_per_unit'])}")
-    print(f"  CPU per unit, all in one process:           "
-          f"{_pct(result['cpu_per_unit_one_process'])}")
-    print(f"  largest N in real time, one process:        {best_one}")
-    print(f"  largest N in real time, one process per node: {best_proc}")
-    print(f"  distribution node, extended supply (3 units, 0.02 m grid): "
-          f"{_pct(result['distribution_cpu_extended_3_units'])}")
+    print("plant twin capacity: units in real time (lag and tick delay p99 < 5 ms, <= 1 % "
+          "overruns)")
+    print(f"  composed, extended supply (40 mm, line coupling): {best_ext}")
+    print(f"  composed, ideal supply:                           {best_ideal}")
+    print(f"  node per unit, ideal supply, one process:         {best_one}")
+    print(f"  node per unit, ideal supply, process per node:    {best_proc}")
+    b = result["cpu_per_unit_breakdown"] or {}
+    print(f"  CPU per unit ({reference.get('units')} units, {reference.get('supply_model')}): "
+          + ", ".join(f"{k} {_pct(v)}" for k, v in b.items())
+          + f"; RSS per unit {result['rss_per_unit_mb'] or float('nan'):.1f} MB")
+    print(f"{'layout':<9} {'supply':<8} {'N':>4} {'start s':>8} {'lag p99':>8} "
+          f"{'delay p99':>9} {'max lag':>8} {'behind s':>8} {'CPU/unit':>8} {'real time':>9}")
+    nan = float("nan")
+    for t in composed_ext + composed_ideal:
+        print(f"{'composed':<9} {t['supply_model']:<8} {t['units']:>4} "
+              f"{t.get('start_s', nan):>8.1f} {t.get('lag_p99_ms', nan):>8.2f} "
+              f"{t.get('tick_delay_p99_ms', nan):>9.2f} {t.get('max_lag_ms', nan):>8.1f} "
+              f"{t.get('behind_s', nan):>8.2f} {_pct(t.get('cpu_per_unit')):>8} "
+              f"{str(t.get('real_time')):>9}{'  ' + t['error'] if 'error' in t else ''}")
     print(f"{'mode':<12} {'N':>3} {'start s':>8} {'lag p99':>8} {'delay p99':>9} "
           f"{'max lag':>8} {'overruns':>8} {'CPU total':>9} {'real time':>9}")
-    nan = float("nan")
     for t in [extended] + one + proc:
         mode = "processes" if t["processes"] else "one process"
         print(f"{mode:<12} {t['units']:>3} {t.get('start_s', nan):>8.1f} "

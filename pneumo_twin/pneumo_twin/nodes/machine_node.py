@@ -63,8 +63,12 @@ PARAMS = PLANT_PARAMS + (
     Param("controller", "work_cycle", "where the valve commands come from: work_cycle (the "
                                       "configured cycles, played here) or stamped (a real "
                                       "controller's ValveCommand topics)"),
-    Param("coupling", DEFAULT_COUPLING, "units-to-supply coupling: line (as offline) or "
-                                        "filter"),
+    Param("coupling", DEFAULT_COUPLING, "units-to-supply coupling: line (the offline "
+                                        "default) or filter (cheaper in longer blocks; "
+                                        "see docs/interface.md)"),
+    Param("block", 0.0, "coupling block [s]; 0: the offline default of the coupling (line: "
+                        "1 ms or the shortest supply pipe's transit; filter: 2 ms; ideal "
+                        "supply: 10 ms)", floats=(0.0, 0.1)),
     Param("supply_model", "", "override of the machine's supply_model: ideal or extended; "
                               "empty: as configured"),
     Param("grid_spacing", DEFAULT_GRID_SPACING, "cell width of the supply pipes [m] "
@@ -278,6 +282,8 @@ class MachineNode(Node):
             options["supply_model"] = override
         if (override or machine.supply_model) == "extended":
             options["grid_spacing"] = values["grid_spacing"]
+        if values["block"] > 0.0:
+            options["block"] = float(values["block"])
         self.live = LiveMachine(self.plant, machine, controller=values["controller"],
                                 start_time=values["start_delay"],
                                 cycles=int(values["cycles"]) or None,
@@ -292,7 +298,7 @@ class MachineNode(Node):
         self._counting = False
         self._due = {"state": 0.0, "draw": 0.0, "distribution": 0.0}
         self._error = None
-        self._busy = 0.0              # CPU seconds in ticks, for the breakdown
+        self._cpu = {"integration": 0.0, "publishing": 0.0}   # main-thread CPU [s]
         self.units = [UnitNode(self, j, unit,
                                energy_reference(self.plant, self.machine, unit, specific_energy),
                                context=context)
@@ -354,7 +360,6 @@ class MachineNode(Node):
         start = self.clock.now()
         if start is None:
             return
-        cpu = time.thread_time()
         if not self._counting and self.live.time >= self._count_from:
             self._counting = True
             self.stats.reset()
@@ -362,6 +367,7 @@ class MachineNode(Node):
             end = time.perf_counter() + self.inject_delay
             while time.perf_counter() < end:
                 pass
+        cpu = time.thread_time()
         if self._error is None:
             try:
                 self.live.advance_to(min(start, self.live.time + self.max_catch_up))
@@ -370,6 +376,8 @@ class MachineNode(Node):
                 self.get_logger().error(f"machine {self.machine.name}: {self._error}; the "
                                         "machine stops here (its masses so far are kept)")
                 self.diagnostics.publish()
+        published = time.thread_time()
+        self._cpu["integration"] += published - cpu
         for unit in self.units:
             output = self.live.take(unit.index)
             if self.controller is not None and output.switches:
@@ -388,7 +396,7 @@ class MachineNode(Node):
             self.publish_state()
             self._due["distribution"] = model_time + self.distribution_period * 0.999
         lag = self.clock.now() - model_time
-        self._busy += time.thread_time() - cpu
+        self._cpu["publishing"] += time.thread_time() - published
         if self.stats.record(start, lag) and self._counting:
             if self.stats.overruns == 1 or start - self._last_warned > self.diagnostics_period:
                 self._last_warned = start
@@ -403,7 +411,9 @@ class MachineNode(Node):
         behind = now - self.live.time
         values = dict(stats.summary(), model_time=self.live.time, behind=behind,
                       blocks=self.live.blocks, block=self.live.block,
-                      tick_cpu=self._busy)
+                      cpu_integration=self._cpu["integration"],
+                      cpu_publishing=self._cpu["publishing"], cpu_main_thread=time.thread_time(),
+                      cpu_process=time.process_time(), units=len(self.units))
         if self._error:
             return "ERROR", f"machine stopped: {self._error}", values
         if self._counting and now - stats.last_overrun < self.diagnostics_period:
