@@ -5,7 +5,7 @@ import dataclasses
 import pytest
 
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.throttle_target import (_resolved, orifice_conductance_for_target,
+from pneumo_twin.models.throttle_target import (_RESOLVED, orifice_conductance_for_target,
                                                 resolve_unit, resolve_velocity_targets)
 from pneumo_twin.models.work_cycle import simulate_work_cycle
 
@@ -52,10 +52,10 @@ def test_resolve_unit_is_memoised_on_the_parameters_not_the_name(unit_factory, a
                                                                   supply_pressure):
     unit = unit_factory(forward_velocity_target=0.55)
     first = resolve_unit(unit, ambient, supply_pressure=supply_pressure)
-    hits = _resolved.cache_info().hits
+    hits = _RESOLVED.hits
     renamed = resolve_unit(dataclasses.replace(unit, name="another"), ambient,
                            supply_pressure=supply_pressure)
-    assert _resolved.cache_info().hits == hits + 1
+    assert _RESOLVED.hits == hits + 1
     assert renamed.name == "another" and first.name == unit.name
     assert renamed.throttle_beta == first.throttle_beta
     assert first.throttle_beta.orifice.sonic_conductance == pytest.approx(

@@ -21,7 +21,6 @@ the backward one. The search is ``scipy.optimize.brentq`` on log C of
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from dataclasses import dataclass
 
@@ -297,14 +296,33 @@ def _has_targets(unit):
             or cycle.backward_velocity_target is not None)
 
 
-@functools.lru_cache(maxsize=512)
-def _resolved(unit, ambient, supply_pressure, supply_temperature, relative_tolerance,
-              laminar_ratio_gap, orifice_in_parallel):
-    return resolve_velocity_targets(unit, ambient, supply_pressure=supply_pressure,
-                                    supply_temperature=supply_temperature,
-                                    relative_tolerance=relative_tolerance,
-                                    laminar_ratio_gap=laminar_ratio_gap,
-                                    orifice_in_parallel=orifice_in_parallel)
+class _Memo:
+    """A bounded memo of resolved units, keyed by everything but the unit's name."""
+
+    def __init__(self, size=512):
+        self.size = size
+        self.entries = {}
+        self.hits = self.misses = 0
+
+    def get(self, key):
+        try:
+            value = self.entries.get(key)
+        except TypeError:              # an unhashable parameter set (a list somewhere)
+            return None
+        self.hits += value is not None
+        return value
+
+    def put(self, key, value):
+        self.misses += 1
+        try:
+            self.entries[key] = value
+        except TypeError:
+            return
+        while len(self.entries) > self.size:
+            del self.entries[next(iter(self.entries))]
+
+
+_RESOLVED = _Memo()
 
 
 def resolve_unit(unit, ambient=None, *, supply_pressure, supply_temperature=None,
@@ -334,13 +352,17 @@ def resolve_unit(unit, ambient=None, *, supply_pressure, supply_temperature=None
     if not _has_targets(unit):
         return unit
     ambient = ambient if ambient is not None else Ambient()
-    arguments = (dataclasses.replace(unit, name=""), ambient, float(supply_pressure),
-                 None if supply_temperature is None else float(supply_temperature),
-                 float(relative_tolerance), laminar_ratio_gap, bool(orifice_in_parallel))
-    try:
-        resolved = _resolved(*arguments)
-    except TypeError:          # an unhashable parameter set (a list somewhere): no cache
-        resolved = _resolved.__wrapped__(*arguments)
+    key = (dataclasses.replace(unit, name=""), ambient, float(supply_pressure),
+           None if supply_temperature is None else float(supply_temperature),
+           float(relative_tolerance), laminar_ratio_gap, bool(orifice_in_parallel))
+    resolved = _RESOLVED.get(key)
+    if resolved is None:
+        resolved = resolve_velocity_targets(unit, ambient, supply_pressure=supply_pressure,
+                                            supply_temperature=supply_temperature,
+                                            relative_tolerance=relative_tolerance,
+                                            laminar_ratio_gap=laminar_ratio_gap,
+                                            orifice_in_parallel=orifice_in_parallel)
+        _RESOLVED.put(key, resolved)
     return dataclasses.replace(resolved, name=unit.name)
 
 

@@ -19,13 +19,20 @@ __all__ = ["Monitor"]
 class Monitor:
     """The node that watches the plant: cycle reports, energy, supply pressure, diagnostics.
 
-    Built by :meth:`create` inside an rclpy context; ``print_table`` prints each report as it
-    arrives.
+    Built by :meth:`create` inside an rclpy context. ``print_table`` prints the live table:
+    a line per completed unit cycle and per machine cycle for a plant of at most
+    ``GROUPED_ABOVE`` units; above, a block per machine cycle (the machine's energy and power,
+    then the latest cycle of each of its units), so that a plant of tens of units stays
+    readable.
     """
+
+    GROUPED_ABOVE = 12
+    """Units above which the live table is grouped per machine cycle."""
 
     def __init__(self, plant, print_table=True, out=sys.stdout):
         self.plant = plant
         self.print_table = print_table
+        self.grouped = len(plant.units()) > self.GROUPED_ABOVE
         self.out = out
         self.reports = {f"{m.name}/{u.name}": [] for m, u in plant.units()}
         self.machine_energy = {m.name: [] for m in plant.machines}
@@ -89,16 +96,11 @@ class Monitor:
             if any(r["cycle_index"] == row["cycle_index"] for r in self.reports[key]):
                 return
             self.reports[key].append(row)
-        if self.print_table:
+        if self.print_table and not self.grouped:
             if not self._header_printed:
-                print(f"{'unit':<22} {'cycle':>5} {'period s':>9} {'m_c g':>8} {'E_c J':>8} "
-                      f"{'E_ss J':>8} {'E_r':>6} {'t_r':>6} {'v_p m/s':>8}", file=self.out)
+                print(_HEADER.format("unit"), file=self.out)
                 self._header_printed = True
-            print(f"{key:<22} {row['cycle_index']:>5} {row['period']:>9.4f} "
-                  f"{row['air_mass'] * 1e3:>8.4f} {row['energy']:>8.1f} "
-                  f"{row['steady_state_energy']:>8.1f} {row['energy_ratio']:>6.3f} "
-                  f"{row['time_ratio']:>6.2f} {row['max_forward_velocity']:>8.3f}",
-                  file=self.out, flush=True)
+            print(_row(key, row), file=self.out, flush=True)
 
     def on_machine(self, msg):
         row = {"cycle_index": msg.cycle_index, "period": msg.period,
@@ -108,10 +110,24 @@ class Monitor:
                "average_power": msg.average_power, "end_time": _seconds(msg.header.stamp)}
         with self._lock:
             self.machine_energy[msg.machine].append(row)
-        if self.print_table:
+        if self.print_table and not self.grouped:
             print(f"{'machine ' + msg.machine:<22} {msg.cycle_index:>5} {msg.period:>9.4f} "
                   f"{msg.air_mass * 1e3:>8.4f} {msg.energy:>8.1f}  average "
                   f"{msg.average_power:.1f} W", file=self.out, flush=True)
+        elif self.print_table:
+            self._print_machine_block(msg.machine, row)
+
+    def _print_machine_block(self, machine, row):
+        """The machine's cycle and the latest cycle of each of its units (grouped table)."""
+        lines = [f"== {machine}: machine cycle {row['cycle_index']}, {row['period']:.2f} s, "
+                 f"{row['air_mass'] * 1e3:.2f} g of air, {row['energy'] / 1e3:.2f} kJ, "
+                 f"average {row['average_power']:.0f} W", _HEADER.format("  unit")]
+        with self._lock:
+            for key, rows in self.reports.items():
+                name, unit = key.split("/", 1)
+                if name == machine and rows:
+                    lines.append(_row("  " + unit, rows[-1]))
+        print("\n".join(lines), file=self.out, flush=True)
 
     def on_plant(self, msg):
         self.plant_energy = {"average_power": msg.average_power,
@@ -160,6 +176,18 @@ class Monitor:
     def completed_cycles(self):
         """Fewest reported cycles over the units."""
         return min(len(rows) for rows in self.reports.values())
+
+
+_HEADER = ("{:<22} " + f"{'cycle':>5} {'period s':>9} {'m_c g':>8} {'E_c J':>8} {'E_ss J':>8} "
+           f"{'E_r':>6} {'t_r':>6} {'v_p m/s':>8}")
+"""Column heads of the live table; ``format(label)`` fills the first one."""
+
+
+def _row(label, row):
+    return (f"{label:<22} {row['cycle_index']:>5} {row['period']:>9.4f} "
+            f"{row['air_mass'] * 1e3:>8.4f} {row['energy']:>8.1f} "
+            f"{row['steady_state_energy']:>8.1f} {row['energy_ratio']:>6.3f} "
+            f"{row['time_ratio']:>6.2f} {row['max_forward_velocity']:>8.3f}")
 
 
 def _seconds(stamp):
