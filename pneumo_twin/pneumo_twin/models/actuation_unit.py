@@ -524,6 +524,7 @@ class ActuationUnitModel:
                       kernel.I_SUPPLY_TEMPERATURE]] = (float(valve_command), supply_pressure,
                                                        supply_temperature)
         self._scales_array = self._scales(supply_pressure)
+        self._side_pressures = (float(supply_pressure), float(supply_pressure))
         self._public_time = float(time)
         self._fresh = True
         self._sample_interval = 0.0
@@ -540,7 +541,8 @@ class ActuationUnitModel:
     # -- stepping -------------------------------------------------------------------------
 
     def advance(self, duration, valve_command, supply_pressure, supply_temperature,
-                output_interval=None, external_force=0.0, supply_impedance=0.0):
+                output_interval=None, external_force=0.0, supply_impedance=0.0,
+                return_supply_pressure=None):
         """Advance the model by one block with the given inputs.
 
         Parameters
@@ -565,6 +567,12 @@ class ActuationUnitModel:
             Characteristic impedance Z = a / A of the supply line [Pa s/kg], >= 0. With Z > 0,
             ``supply_pressure`` is the line's wave pressure p_w and the valve inlet sees
             p_s = p_w - Z q (``physics.components.line_coupled_supply_flow``); 0: p_s held.
+        return_supply_pressure : float, optional
+            Supply pressure of the return side, absolute [Pa]: the valve inlet is at this
+            pressure while u <= 0 (side beta supplied) and at ``supply_pressure`` while u > 0,
+            as with a second, ideal regulator feeding the return stroke. Only the supplied
+            side sees the valve inlet, so this is a per-side supply pressure; it switches
+            exactly with the command. None: ``supply_pressure`` for both sides.
 
         Returns
         -------
@@ -582,6 +590,10 @@ class ActuationUnitModel:
             raise DomainError("duration", duration, ">= 0 s")
         _check_positive("supply_pressure", supply_pressure, "Pa")
         _check_positive("supply_temperature", supply_temperature, "K")
+        if return_supply_pressure is not None:
+            _check_positive("return_supply_pressure", return_supply_pressure, "Pa")
+        side_pressures = (supply_pressure, supply_pressure if return_supply_pressure is None
+                          else float(return_supply_pressure))
         controller = None if _is_command_value(valve_command) else valve_command
         if controller is not None and not callable(getattr(controller, "command", None)):
             raise DomainError("valve_command", valve_command, "a number or a ValveController")
@@ -595,7 +607,7 @@ class ActuationUnitModel:
             raise DomainError("external_force", external_force, "a finite force in N")
         if not (math.isfinite(supply_impedance) and supply_impedance >= 0.0):
             raise DomainError("supply_impedance", supply_impedance, ">= 0 Pa s/kg")
-        supply_changed = (supply_pressure != inputs[kernel.I_SUPPLY_PRESSURE]
+        supply_changed = (side_pressures != self._side_pressures
                           or supply_temperature != inputs[kernel.I_SUPPLY_TEMPERATURE]
                           or external_force != inputs[kernel.I_EXTERNAL_FORCE]
                           or supply_impedance != inputs[kernel.I_SUPPLY_IMPEDANCE])
@@ -610,7 +622,8 @@ class ActuationUnitModel:
                     command = controller.command(start_time)
             self._scalars[kernel.C_STALE] = 1.0
             self._scalars[kernel.C_RESTART] = 1.0
-            inputs[kernel.I_SUPPLY_PRESSURE] = supply_pressure
+            self._side_pressures = side_pressures
+            inputs[kernel.I_SUPPLY_PRESSURE] = side_pressures[0 if command > 0.0 else 1]
             inputs[kernel.I_SUPPLY_TEMPERATURE] = supply_temperature
             inputs[kernel.I_EXTERNAL_FORCE] = external_force
             inputs[kernel.I_SUPPLY_IMPEDANCE] = supply_impedance
@@ -663,6 +676,7 @@ class ActuationUnitModel:
 
     def _switch(self, command):
         self._inputs[kernel.I_VALVE_COMMAND] = command
+        self._inputs[kernel.I_SUPPLY_PRESSURE] = self._side_pressures[0 if command > 0.0 else 1]
         self._scalars[kernel.C_STALE] = 1.0
         self._scalars[kernel.C_RESTART] = 1.0
         self._record_event("valve_switch")

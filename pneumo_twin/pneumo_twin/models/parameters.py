@@ -261,6 +261,9 @@ class ActuationUnit(ParameterSet):
     heat_exchange: HeatExchange = HeatExchange()
     supply_pipe: Pipe | None = None
     load_case: str = ""
+    min_tube_length: float = quantity(
+        "m", gt=0, default=0.1, doc="shortest plausible valve-to-cylinder tube (valve mounted "
+        "on the cylinder): the floor of pneumo-twin advise's tube measure")
 
     def cross_checks(self):
         problems = []
@@ -417,6 +420,9 @@ class Tariff(ParameterSet):
 
     price_per_kWh: float = quantity("currency/kWh", ge=0, doc="price of one kWh")
     currency: str = "EUR"
+    grid_co2_factor: float = quantity(
+        "kg/kWh", ge=0, default=0.25, doc="CO2 emitted per kWh of grid electricity "
+        "(default: about the EU-27 generation average of 2022, EEA)")
 
 
 @dataclass(frozen=True, kw_only=True)

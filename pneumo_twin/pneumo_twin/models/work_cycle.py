@@ -319,7 +319,8 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
                         tolerance=1e-4, min_cycles=2, max_cycles=40, output_interval=1e-3,
                         block_duration=1.0, max_motion_time=30.0, relative_tolerance=1e-5,
                         laminar_ratio_gap=LAMINAR_RATIO_GAP, orifice_in_parallel=False,
-                        external_force=None, force_block_duration=1e-3):
+                        external_force=None, force_block_duration=1e-3,
+                        return_supply_pressure=None):
     """Run the work cycle until it is periodic and return the periodic cycle.
 
     Parameters
@@ -358,6 +359,10 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
         every block of ``force_block_duration`` and held over it.
     force_block_duration : float
         Block length used when ``external_force`` is given [s].
+    return_supply_pressure : float, optional
+        p_s of the return side, absolute [Pa]: the valve inlet pressure while side beta is
+        supplied (backward motion and stop), as with a second regulator for the return
+        stroke (``ActuationUnitModel.advance``); None: ``supply_pressure`` for both sides.
 
     Returns
     -------
@@ -387,7 +392,9 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
         raise DomainError("max_cycles", max_cycles, f">= max(2, min_cycles = {min_cycles})")
     work_cycle = unit.work_cycle
     controller = WorkCycleController(work_cycle.dwell_time, work_cycle.stop_time)
-    model = ActuationUnitModel(unit, ambient, supply_pressure=supply_pressure,
+    model = ActuationUnitModel(unit, ambient, supply_pressure=(
+                                   supply_pressure if return_supply_pressure is None
+                                   else return_supply_pressure),
                                supply_temperature=supply_temperature, valve_command=0.0,
                                relative_tolerance=relative_tolerance,
                                laminar_ratio_gap=laminar_ratio_gap,
@@ -409,7 +416,8 @@ def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_tem
             state = model.state
             force = float(external_force(cycle_time, state[4], state[5]))
         block = model.advance(block_duration, controller, supply_pressure, supply_temperature,
-                              output_interval, external_force=force)
+                              output_interval, external_force=force,
+                              return_supply_pressure=return_supply_pressure)
         blocks.append(block)
         for event in block.events:
             events.append(event)

@@ -102,6 +102,9 @@ class SimulationSpec:
         Integrator tolerance [-].
     cycle_tolerance : float
         Periodicity tolerance [-].
+    return_supply_pressure : float or None
+        p_s of the return side alone (a second regulator), absolute [Pa]; None: the same
+        ``supply_pressure`` for both sides.
     """
 
     unit: ActuationUnit
@@ -112,6 +115,7 @@ class SimulationSpec:
     trace_interval: float | None = None
     relative_tolerance: float = 1e-5
     cycle_tolerance: float = 1e-4
+    return_supply_pressure: float | None = None
 
     def canonical(self):
         """The configuration as plain JSON types, the unit's name left out."""
@@ -176,7 +180,8 @@ def simulate_spec(spec):
         unit, spec.ambient, supply_pressure=spec.supply_pressure,
         supply_temperature=spec.supply_temperature, tolerance=spec.cycle_tolerance,
         output_interval=spec.trace_interval, relative_tolerance=spec.relative_tolerance,
-        orifice_in_parallel=spec.orifice_in_parallel)
+        orifice_in_parallel=spec.orifice_in_parallel,
+        return_supply_pressure=spec.return_supply_pressure)
     elapsed = time.perf_counter() - started
     unit = result.unit
     temperature = spec.ambient.temperature
