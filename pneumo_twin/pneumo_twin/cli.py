@@ -62,6 +62,8 @@ SUBCOMMANDS: list[Subcommand] = [
     command("plant", "start a whole plant twin over ROS 2 (one process, or one per node)"),
     command("assess", "electrical energy per cycle of every actuation unit (offline model)"),
     command("sweep", "the paper's case studies: 81 periodic work cycles, tables and figures"),
+    command("advise", "energy-saving advice per actuation unit: measures ranked in kWh, money "
+                      "and CO2 a year, by simulated cycles"),
     command("extended", "the paper's extended model (Section 4.2) against DTVA: E_c, E_ss, "
                         "overestimation, grid study"),
     command("pspec", "compressor specific power P_spec(p) from a tank-filling record"),

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from pneumo_twin.advisor.measures import (Outcome, _bar, _mm, _tube_text, search_bore,
+from pneumo_twin.advisor.measures import (Outcome, bar_text, mm_text, tube_text, search_bore,
                                           search_return_pressure, search_supply_pressure,
                                           shorter_tubes)
 from pneumo_twin.advisor.search import CycleFailure
@@ -32,7 +32,7 @@ def combined_measure(evaluator, case, base):
             trial = evaluator.cycle(shorter, case.supply_pressure)
             evaluations += 1
             if not base.rule.broken_by(trial):
-                steps.append(f"tubes {_tube_text(unit)} -> {_tube_text(shorter)}")
+                steps.append(f"tubes {tube_text(unit)} -> {tube_text(shorter)}")
                 unit, record = shorter, trial
                 configured = dataclasses.replace(configured, pipe_alpha=shorter.pipe_alpha,
                                                  pipe_beta=shorter.pipe_beta)
@@ -43,17 +43,17 @@ def combined_measure(evaluator, case, base):
     evaluations += count
     if best is not None:
         bore, unit, record = best
-        steps.append(f"bore {_mm(case.unit.cylinder.bore)} -> {_mm(bore)}")
+        steps.append(f"bore {mm_text(case.unit.cylinder.bore)} -> {mm_text(bore)}")
     pressure, trial, count, _ = search_supply_pressure(evaluator, case, base.rule, unit)
     evaluations += count
     if pressure < case.supply_pressure:
-        steps.append(f"p_s {_bar(case.supply_pressure)} -> {_bar(pressure)}")
+        steps.append(f"p_s {bar_text(case.supply_pressure)} -> {bar_text(pressure)}")
     return_pressure, trial, count, _ = search_return_pressure(evaluator, case, base.rule, unit,
                                                               pressure)
     evaluations += count
     record = trial
     if return_pressure < pressure:
-        steps.append(f"return p_s -> {_bar(return_pressure)}")
+        steps.append(f"return p_s -> {bar_text(return_pressure)}")
     else:
         return_pressure = None
     if not steps:

@@ -2,8 +2,9 @@
 
 Offers: AdvisorSettings, UnitCase, Baseline, Outcome, UnitCannotRun, MEASURES, baseline,
 supply_pressure_measure, return_pressure_measure, tube_measure, bore_measure, dwell_measure,
-search_supply_pressure, search_return_pressure, search_bore, shorter_tubes, fixed_throttles,
-unit_parameters, apply_parameters.
+search_supply_pressure, search_return_pressure, search_bore, shorter_tubes, rebored,
+fixed_throttles, pressure_floor, unit_parameters, apply_parameters; bar_text, mm_text,
+tube_text (settings as text).
 
 Every measure starts from the unit's current periodic cycle (:func:`baseline`: the configured
 unit at its machine's constant p_s, velocity targets resolved into throttle conductances) and
@@ -21,7 +22,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from pneumo_twin.advisor.catalogue import (DEFAULT_DWELL_CUT, DEFAULT_FORCE_MARGIN,
+from pneumo_twin.advisor.catalogue import (CYLINDER_BORES, DEFAULT_DWELL_CUT, DEFAULT_FORCE_MARGIN,
                                            DEFAULT_MAX_SLOWDOWN, MIN_REGULATED_GAUGE_PRESSURE,
                                            TUBE_INNER_DIAMETERS, rod_diameter_for,
                                            smaller_bores, valve_effective_diameter)
@@ -33,8 +34,8 @@ from pneumo_twin.errors import DomainError
 __all__ = ["AdvisorSettings", "UnitCase", "Baseline", "Outcome", "UnitCannotRun", "MEASURES",
            "baseline", "supply_pressure_measure", "return_pressure_measure", "tube_measure",
            "bore_measure", "dwell_measure", "search_supply_pressure", "search_return_pressure",
-           "search_bore", "shorter_tubes", "fixed_throttles", "unit_parameters",
-           "apply_parameters"]
+           "search_bore", "shorter_tubes", "rebored", "fixed_throttles", "unit_parameters",
+           "apply_parameters", "pressure_floor", "bar_text", "mm_text", "tube_text"]
 
 MEASURES = ("supply_pressure", "return_pressure", "tubes", "bore", "dwell", "combined")
 """The rows of a unit's advice, in order (``combined``: :mod:`pneumo_twin.advisor.combination`)."""
@@ -44,11 +45,13 @@ FULLY_DISCHARGED = 0.01
 below this fraction of p_s's [-]."""
 
 
-def _bar(pressure):
+def bar_text(pressure):
+    """``pressure`` [Pa abs] as text in bar abs."""
     return f"{pressure / 1e5:.3f} bar abs"
 
 
-def _mm(length):
+def mm_text(length):
+    """``length`` [m] as text in mm."""
     return f"{length * 1e3:.4g} mm"
 
 
@@ -186,14 +189,14 @@ def baseline(evaluator, case):
             area = (unit.cylinder.area_alpha if direction == "forward"
                     else unit.cylinder.area_beta)
             raise UnitCannotRun(
-                f"cannot reach its {end} end-stop at the configured p_s = {_bar(pressure)}: "
+                f"cannot reach its {end} end-stop at the configured p_s = {bar_text(pressure)}: "
                 f"static pneumatic force {(pressure - ambient.pressure) * area:.1f} N <= "
                 f"static load {static_load(unit, direction):.1f} N")
     try:
         record = evaluator.cycle(unit, pressure)
     except CycleFailure as error:
         raise UnitCannotRun(f"cannot complete its work cycle at the configured p_s = "
-                            f"{_bar(pressure)}: {error}") from None
+                            f"{bar_text(pressure)}: {error}") from None
     rule = TimeRule(case.settings.max_slowdown, record["forward_motion_time"],
                     record["backward_motion_time"])
     return Baseline(fixed_throttles(unit, record), record, rule)
@@ -204,12 +207,12 @@ def _margin_problem(case, unit, pressure, directions):
     for direction in directions:
         margin = force_margin(unit, case.ambient, pressure, direction)
         if margin < case.settings.force_margin:
-            return (f"{direction} force margin at {_bar(pressure)} is {margin:.2f} "
+            return (f"{direction} force margin at {bar_text(pressure)} is {margin:.2f} "
                     f"(< {case.settings.force_margin:g} required)")
     return ""
 
 
-def _floor(case, unit, directions):
+def pressure_floor(case, unit, directions):
     """(lowest admissible pressure [Pa abs], what sets it) from the regulator range and the
     force margin of ``directions``."""
     floors = [(case.ambient.pressure + MIN_REGULATED_GAUGE_PRESSURE,
@@ -227,7 +230,7 @@ def _pressure_search(evaluator, rule, high, floor, cycle):
     Returns (pressure [Pa], record, evaluations, binding text)."""
     low, floor_reason = floor
     if low >= high:
-        return high, cycle(high), 1, f"no lower pressure: {floor_reason} needs >= {_bar(low)}"
+        return high, cycle(high), 1, f"no lower pressure: {floor_reason} needs >= {bar_text(low)}"
 
     def slack(pressure):
         try:
@@ -239,18 +242,21 @@ def _pressure_search(evaluator, rule, high, floor, cycle):
     record = cycle(pressure)
     if pressure == low:
         return pressure, record, evaluations + 1, f"bounded by {floor_reason}"
+    if pressure >= high:
+        return pressure, record, evaluations + 1, (
+            f"no lower pressure keeps the time rule (+{100 * rule.max_slowdown:g} %)")
     forward, backward = rule.changes(record)
     which = "forward" if forward >= backward else "backward"
     return pressure, record, evaluations + 1, (
-        f"time rule binds: {which} motion {100 * max(forward, backward):+.1f} % here, more "
-        f"than {100 * rule.max_slowdown:g} % below")
+        f"time rule binds: {which} motion {100 * max(forward, backward):+.1f} % here "
+        f"(limit +{100 * rule.max_slowdown:g} %)")
 
 
 def search_supply_pressure(evaluator, case, rule, unit):
     """Lowest p_s for both sides of fixed-throttle ``unit`` (time rule, both force margins,
     regulator range): (p_s [Pa abs], record, evaluations, reason)."""
     return _pressure_search(evaluator, rule, case.supply_pressure,
-                            _floor(case, unit, ("forward", "backward")),
+                            pressure_floor(case, unit, ("forward", "backward")),
                             lambda pressure: evaluator.cycle(unit, pressure))
 
 
@@ -262,25 +268,25 @@ def search_return_pressure(evaluator, case, rule, unit, supply_pressure):
         return evaluator.cycle(unit, supply_pressure,
                                None if pressure >= supply_pressure else pressure)
     return _pressure_search(evaluator, rule, supply_pressure,
-                            _floor(case, unit, ("backward",)), cycle)
+                            pressure_floor(case, unit, ("backward",)), cycle)
 
 
 def supply_pressure_measure(evaluator, case, base):
     """Measure 1: the lowest p_s of the unit's regulator."""
-    before = _bar(case.supply_pressure)
+    before = bar_text(case.supply_pressure)
     problem = _margin_problem(case, base.unit, case.supply_pressure, ("forward", "backward"))
     if problem:
         return Outcome("supply_pressure", before, before, None, False,
                        f"no lower p_s: the {problem}", base.unit, case.supply_pressure)
     pressure, record, evaluations, reason = search_supply_pressure(evaluator, case, base.rule,
                                                                    base.unit)
-    return Outcome("supply_pressure", before, _bar(pressure), record, True, reason, base.unit,
+    return Outcome("supply_pressure", before, bar_text(pressure), record, True, reason, base.unit,
                    pressure, None, evaluations)
 
 
 def return_pressure_measure(evaluator, case, base):
     """Measure 2: a second regulator for the return side alone."""
-    before = f"{_bar(case.supply_pressure)} (as p_s)"
+    before = f"{bar_text(case.supply_pressure)} (as p_s)"
     problem = _margin_problem(case, base.unit, case.supply_pressure, ("backward",))
     if problem:
         return Outcome("return_pressure", before, before, None, False,
@@ -288,16 +294,17 @@ def return_pressure_measure(evaluator, case, base):
                        case.supply_pressure)
     pressure, record, evaluations, reason = search_return_pressure(
         evaluator, case, base.rule, base.unit, case.supply_pressure)
-    return Outcome("return_pressure", before, _bar(pressure) + " (second regulator)", record,
+    return Outcome("return_pressure", before, bar_text(pressure) + " (second regulator)", record,
                    True, reason, base.unit, case.supply_pressure,
                    None if pressure >= case.supply_pressure else pressure, evaluations)
 
 
-def _tube_text(unit):
+def tube_text(unit):
+    """The valve-to-cylinder tubes of ``unit`` as text (length x inner diameter)."""
     pipes = (unit.pipe_alpha, unit.pipe_beta)
     if pipes[0] == pipes[1]:
-        return f"{pipes[0].length:.3g} m x {_mm(pipes[0].inner_diameter)}"
-    return " / ".join(f"{p.length:.3g} m x {_mm(p.inner_diameter)}" for p in pipes)
+        return f"{pipes[0].length:.3g} m x {mm_text(pipes[0].inner_diameter)}"
+    return " / ".join(f"{p.length:.3g} m x {mm_text(p.inner_diameter)}" for p in pipes)
 
 
 def shorter_tubes(unit):
@@ -326,21 +333,21 @@ def shorter_tubes(unit):
 
 def tube_measure(evaluator, case, base):
     """Measure 3: valve-to-cylinder tubes at their plausible minimum (valve on the cylinder)."""
-    before = _tube_text(base.unit)
+    before = tube_text(base.unit)
     shorter = shorter_tubes(base.unit)
     if shorter is None:
         return Outcome("tubes", before, before, None, True,
                        f"already at the minimum (length {base.unit.min_tube_length:g} m, inner "
                        f"diameter no narrower than the valve's effective "
-                       f"{_mm(valve_effective_diameter(base.unit.directional_valve.sonic_conductance))})",
+                       f"{mm_text(valve_effective_diameter(base.unit.directional_valve.sonic_conductance))})",
                        base.unit, case.supply_pressure)
     try:
         record = evaluator.cycle(shorter, case.supply_pressure)
     except CycleFailure as error:
-        return Outcome("tubes", before, _tube_text(shorter), None, False, str(error), shorter,
+        return Outcome("tubes", before, tube_text(shorter), None, False, str(error), shorter,
                        case.supply_pressure, None, 1)
     broken = base.rule.broken_by(record)
-    return Outcome("tubes", before, _tube_text(shorter), record, not broken,
+    return Outcome("tubes", before, tube_text(shorter), record, not broken,
                    f"time rule: {broken}" if broken else
                    "shortest tube of the config (valve on the cylinder)", shorter,
                    case.supply_pressure, None, 1)
@@ -393,12 +400,12 @@ def search_bore(evaluator, case, rule, unit, record, supply_pressure):
     """
     best, evaluations = None, 0
     candidates = smaller_bores(unit.cylinder.bore)
-    reason = f"the smallest of ISO 6432 / ISO 15552 ({_mm(min(unit.cylinder.bore, 0.008))})"
+    reason = f"the smallest bore of ISO 6432 / ISO 15552 ({mm_text(CYLINDER_BORES[0])})"
     for bore in candidates:
         candidate = rebored(unit, bore, record)
         problem = _margin_problem(case, candidate, supply_pressure, ("forward", "backward"))
         if problem:
-            reason = f"{_mm(bore)}: {problem}"
+            reason = f"{mm_text(bore)}: {problem}"
             break
         targets = (("forward", candidate.work_cycle.forward_velocity_target),
                    ("backward", candidate.work_cycle.backward_velocity_target))
@@ -408,18 +415,18 @@ def search_bore(evaluator, case, rule, unit, record, supply_pressure):
         slow = [item for item in slow if item[1] > item[2]]
         if slow:
             direction, target, bound = slow[0]
-            reason = (f"{_mm(bore)}: the {direction} motion cannot reach {target:.3g} m/s "
+            reason = (f"{mm_text(bore)}: the {direction} motion cannot reach {target:.3g} m/s "
                       f"(friction and load limit it to {bound:.3g} m/s)")
             break
         try:
             evaluations += 1
             result = evaluator.cycle(candidate, supply_pressure)
         except CycleFailure as error:
-            reason = f"{_mm(bore)}: {error}"
+            reason = f"{mm_text(bore)}: {error}"
             break
         broken = rule.broken_by(result)
         if broken:
-            reason = f"{_mm(bore)}: time rule: {broken}"
+            reason = f"{mm_text(bore)}: time rule: {broken}"
             break
         best = (bore, fixed_throttles(candidate, result), result)
     return best, reason, evaluations
@@ -428,16 +435,18 @@ def search_bore(evaluator, case, rule, unit, record, supply_pressure):
 def bore_measure(evaluator, case, base):
     """Measure 4: the smallest standard bore that keeps the rules."""
     unit = case.unit
-    before = f"{_mm(unit.cylinder.bore)} bore"
+    before = f"{mm_text(unit.cylinder.bore)} bore"
     best, reason, evaluations = search_bore(evaluator, case, base.rule, unit, base.record,
                                             case.supply_pressure)
+    if not smaller_bores(unit.cylinder.bore):
+        return Outcome("bore", before, before, None, True, f"already {reason}", base.unit,
+                       case.supply_pressure)
     if best is None:
-        return Outcome("bore", before, before, None, bool(evaluations == 0 and not
-                                                             smaller_bores(unit.cylinder.bore)),
+        return Outcome("bore", before, before, None, False,
                        f"no smaller bore keeps the rules: {reason}", base.unit,
                        case.supply_pressure, None, evaluations)
     bore, fixed, record = best
-    return Outcome("bore", before, f"{_mm(bore)} bore (throttles re-set)", record, True,
+    return Outcome("bore", before, f"{mm_text(bore)} bore (throttles re-set)", record, True,
                    f"next smaller: {reason}", fixed, case.supply_pressure, None, evaluations)
 
 
@@ -470,7 +479,7 @@ def dwell_measure(evaluator, case, base):
         reason = (f"chamber beta fully discharged within the dwell (t_r = {record['t_r']:.2f}): "
                   f"dwell changes save nothing")
     else:
-        reason = (f"t_r = {record['t_r']:.2f}: chamber beta still at {_bar(residual)} at the "
+        reason = (f"t_r = {record['t_r']:.2f}: chamber beta still at {bar_text(residual)} at the "
                   f"backward switch; switching the exhaust {1e3 * (dwell - shorter):.3g} ms "
                   f"earlier, if the process allows")
     return Outcome("dwell", before, f"t_d {shorter:.4g} s", after, True, reason, new,
@@ -511,7 +520,7 @@ def apply_parameters(unit, parameters):
     work_cycle = dataclasses.replace(unit.work_cycle, dwell_time=p["dwell_time_s"],
                                      forward_velocity_target=None,
                                      backward_velocity_target=None)
-    new = dataclasses.replace(unit, cylinder=cylinder, work_cycle=work_cycle, **pipes)
-    new = _with_orifices(new, p["alpha_orifice_conductance_m3_per_s_Pa"],
+    new = _with_orifices(unit, p["alpha_orifice_conductance_m3_per_s_Pa"],
                          p["beta_orifice_conductance_m3_per_s_Pa"])
+    new = dataclasses.replace(new, cylinder=cylinder, work_cycle=work_cycle, **pipes)
     return new, p["supply_pressure_Pa"], p["return_supply_pressure_Pa"]

@@ -23,7 +23,7 @@ from pneumo_twin.advisor.combination import combined_measure
 from pneumo_twin.advisor.measures import (MEASURES, AdvisorSettings, UnitCannotRun, UnitCase,
                                           baseline, bore_measure, dwell_measure,
                                           return_pressure_measure, supply_pressure_measure,
-                                          tube_measure, _floor)
+                                          tube_measure, pressure_floor)
 from pneumo_twin.advisor.report import PlantAdvice, UnitAdvice, measure_row
 from pneumo_twin.advisor.search import CycleFailure, Evaluator, NotCached
 from pneumo_twin.errors import DomainError
@@ -63,7 +63,7 @@ def tradeoff_curve(evaluator, case, base, points=TRADEOFF_POINTS):
     "air_mass_kg": [...], "cycle_period_s": [...], "forward_motion_time_s": [...],
     "backward_motion_time_s": [...]}``, throttles fixed as now, from the lowest admissible
     p_s to the configured one (cycles that fail are left out)."""
-    low, _ = _floor(case, base.unit, ("forward", "backward"))
+    low, _ = pressure_floor(case, base.unit, ("forward", "backward"))
     high = case.supply_pressure
     low = min(low, high)
     out = {key: [] for key in ("supply_pressure_Pa", "air_mass_kg", "cycle_period_s",
@@ -174,7 +174,11 @@ def _unit_advice(case, results, specific_energy, tariff):
 
 def advise_unit(plant, machine, unit, settings=None, *, specific_energy, cache_dir=None,
                 use_cache=True):
-    """The :class:`UnitAdvice` of one unit, in this process (tests, notebooks)."""
+    """The :class:`UnitAdvice` of ``unit`` on ``machine`` (alone there), in this process."""
+    import dataclasses
+
+    machine = dataclasses.replace(machine, units=(unit,))
+    plant = dataclasses.replace(plant, machines=(machine,))
     settings = settings or AdvisorSettings()
     tariff = plant.tariff or DEFAULT_TARIFF
     tasks = [_Task(machine.name, unit.name, measure) for measure in MEASURES]

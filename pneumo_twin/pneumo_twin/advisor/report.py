@@ -260,7 +260,9 @@ def format_table(advice):
                      f"CO2/year")
         lines.append(header)
         for row in unit.rows:
-            change = f"{row.setting_before} -> {row.setting_after}"
+            change = (f"{row.setting_before} -> {row.setting_after}"
+                      if row.setting_after != row.setting_before
+                      else f"{row.setting_before} (unchanged)")
             if row.measure == "combined":
                 change = row.setting_after
             lines.append(
