@@ -50,8 +50,9 @@ def energy_bar_figure(advice, path):
     ax.set_xticklabels(labels, rotation=30 if len(units) > 4 else 0, ha="right"
                        if len(units) > 4 else "center", fontsize=8)
     ax.set_ylabel("E_c per cycle [J]")
-    ax.set_title(f"{advice.plant}: electrical energy per cycle, current and advised")
-    ax.legend(fontsize=8)
+    ax.set_ylim(0.0, 1.2 * max(current + advised, default=1.0))
+    ax.set_title(f"{advice.plant}: E_c per cycle, current and advised", fontsize=10)
+    ax.legend(fontsize=8, ncol=2, loc="upper center")
     fig.tight_layout()
     return _save(fig, path)
 

@@ -50,12 +50,13 @@ class _Progress:
     def __init__(self, stream=None):
         self.stream = stream if stream is not None else sys.stderr
         self.tty = self.stream.isatty()
-        self.reported = {}
+        self.reported = -1
 
     def __call__(self, done, total, label):
         if total == 0:
             return
-        name = label.split(" machine")[0].split(" ")[0] if done == 0 else None
+        if done == 0:
+            self.reported = -1
         if self.tty:
             filled = int(30 * done / total)
             print(f"\radvise: [{'#' * filled}{'.' * (30 - filled)}] {done}/{total} tasks "
@@ -63,9 +64,8 @@ class _Progress:
                   flush=True)
             return
         quarter = 4 * done // total
-        key = (total, name)
-        if quarter > self.reported.get(key, -1) or done == total:
-            self.reported[key] = quarter
+        if quarter > self.reported:
+            self.reported = quarter
             print(f"advise: {done}/{total} tasks ({label})", file=self.stream, flush=True)
 
 
