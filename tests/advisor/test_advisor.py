@@ -18,8 +18,8 @@ from pneumo_twin.advisor.catalogue import (CYLINDER_BORES, MIN_REGULATED_GAUGE_P
 from pneumo_twin.advisor.measures import (AdvisorSettings, apply_parameters)
 from pneumo_twin.advisor.plan import advise_plant, advise_unit
 from pneumo_twin.advisor.report import PlantAdvice
-from pneumo_twin.advisor.search import (force_margin, lowest_feasible, pressure_for_margin,
-                                        static_load)
+from pneumo_twin.advisor.search import (Evaluator, force_margin, lowest_feasible,
+                                        pressure_for_margin, static_load)
 from pneumo_twin.commands import advise
 from pneumo_twin.config import load_plant
 from pneumo_twin.errors import DomainError
@@ -233,7 +233,7 @@ def test_a_unit_at_its_minimum_gets_no_saving_rows(plant, case, tmp_path):
 # -- slow: the default plant's advice ----------------------------------------------------------
 
 @pytest.mark.slow
-def test_energy_does_not_grow_as_supply_pressure_falls(advice):
+def test_energy_does_not_grow_as_supply_pressure_falls(plant, advice, cache):
     curve = advice.tradeoff
     pressures = np.array(curve["supply_pressure_Pa"])
     energies = np.array(curve["energy_per_cycle_J"])
@@ -241,6 +241,15 @@ def test_energy_does_not_grow_as_supply_pressure_falls(advice):
     assert np.all(np.diff(energies) > 0), energies
     periods = np.array(curve["cycle_period_s"])
     assert np.all(np.diff(periods) < 0), periods     # lower p_s: a longer cycle
+    # every unit, between its advised p_s and 5 % below it and the configured one
+    for unit_advice in advice.units:
+        machine, configured = _machine_unit(plant, unit_advice.unit)
+        row = next(r for r in unit_advice.rows if r.measure == "supply_pressure")
+        unit, advised, _ = apply_parameters(configured, row.parameters)
+        evaluator = Evaluator(plant.ambient, machine.supply_temperature, cache_dir=cache)
+        masses = [evaluator.cycle(unit, p)["supply_mass"]
+                  for p in np.linspace(0.95 * advised, machine.supply_pressure, 5)]
+        assert np.all(np.diff(masses) > 0), (unit_advice.unit, masses)
 
 
 @pytest.mark.slow
