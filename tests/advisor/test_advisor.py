@@ -346,3 +346,12 @@ def test_json_document_is_documented_and_round_trips(advice, plant, cache, tmp_p
     assert (tmp_path / "figures" / "energy_per_unit.png").stat().st_size > 10_000
     assert (tmp_path / "figures" / f"tradeoff_{advice.tradeoff['unit']}.png").exists()
     assert "0 cycles simulated" in err and "wall clock" in err
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    from pneumo_twin.advisor import catalogue
+
+    failures, tried = doctest.testmod(catalogue)
+    assert tried >= 1 and failures == 0

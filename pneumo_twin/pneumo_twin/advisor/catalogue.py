@@ -91,9 +91,8 @@ def valve_effective_diameter(sonic_conductance):
     Returns
     -------
     float
-        ``sqrt(4 S / pi)`` with the effective area
-        ``S = C rho_0 sqrt(R T_0) / (sqrt(gamma) (2 / (gamma + 1))^((gamma + 1) / (2 (gamma - 1))))``
-        [m].
+        ``sqrt(4 S / pi)`` with the effective area ``S = C rho_0 sqrt(R T_0) / psi*``,
+        ``psi* = sqrt(gamma) (2 / (gamma + 1))^((gamma + 1) / (2 (gamma - 1)))`` [m].
 
     Notes
     -----
@@ -103,8 +102,8 @@ def valve_effective_diameter(sonic_conductance):
 
     Examples
     --------
-    >>> round(valve_effective_diameter(4.4043e-8) * 1e3, 2)   # Metal Work SOV 35 SOB 00
-    5.3
+    >>> round(valve_effective_diameter(4.4043e-8) * 1e3, 2)   # Metal Work SOV 35 SOB 00 [mm]
+    5.31
     """
     gamma = HEAT_CAPACITY_RATIO
     choked = math.sqrt(gamma) * (2.0 / (gamma + 1.0)) ** ((gamma + 1.0) / (2.0 * (gamma - 1.0)))

@@ -230,7 +230,8 @@ def _pressure_search(evaluator, rule, high, floor, cycle):
     Returns (pressure [Pa], record, evaluations, binding text)."""
     low, floor_reason = floor
     if low >= high:
-        return high, cycle(high), 1, f"no lower pressure: {floor_reason} needs >= {bar_text(low)}"
+        return high, cycle(high), 1, (f"no lower pressure: {floor_reason} needs "
+                                      f">= {bar_text(low)}")
 
     def slack(pressure):
         try:
@@ -294,9 +295,11 @@ def return_pressure_measure(evaluator, case, base):
                        case.supply_pressure)
     pressure, record, evaluations, reason = search_return_pressure(
         evaluator, case, base.rule, base.unit, case.supply_pressure)
-    return Outcome("return_pressure", before, bar_text(pressure) + " (second regulator)", record,
-                   True, reason, base.unit, case.supply_pressure,
-                   None if pressure >= case.supply_pressure else pressure, evaluations)
+    lowered = pressure < case.supply_pressure
+    return Outcome("return_pressure", before,
+                   bar_text(pressure) + " (second regulator)" if lowered else before, record,
+                   True, reason, base.unit, case.supply_pressure, pressure if lowered else None,
+                   evaluations)
 
 
 def tube_text(unit):
@@ -336,10 +339,10 @@ def tube_measure(evaluator, case, base):
     before = tube_text(base.unit)
     shorter = shorter_tubes(base.unit)
     if shorter is None:
+        valve = valve_effective_diameter(base.unit.directional_valve.sonic_conductance)
         return Outcome("tubes", before, before, None, True,
                        f"already at the minimum (length {base.unit.min_tube_length:g} m, inner "
-                       f"diameter no narrower than the valve's effective "
-                       f"{mm_text(valve_effective_diameter(base.unit.directional_valve.sonic_conductance))})",
+                       f"diameter no narrower than the valve's effective {mm_text(valve)})",
                        base.unit, case.supply_pressure)
     try:
         record = evaluator.cycle(shorter, case.supply_pressure)

@@ -257,9 +257,8 @@ def advise_plant(plant, settings=None, *, units=None, specific_energy=None,
                     "cycle_period_s": curve["cycle_period_s"],
                     "forward_motion_time_s": curve["forward_motion_time_s"],
                     "backward_motion_time_s": curve["backward_motion_time_s"]}
-    extended = [m.name for m, _ in pairs if m.supply_model == "extended"]
-    model = MODEL_NOTE + (f"; machines with an extended supply: {', '.join(dict.fromkeys(extended))}"
-                          if extended else "")
+    extended = ", ".join(dict.fromkeys(m.name for m, _ in pairs if m.supply_model == "extended"))
+    model = MODEL_NOTE + (f"; machines with an extended supply: {extended}" if extended else "")
     stats = {"tasks": len(tasks) + (1 if tradeoff else 0), "simulated": counts["simulated"],
              "cached": counts["cached"], "workers": counts.get("workers", 0),
              "simulation_time_s": counts["simulation_time"],
