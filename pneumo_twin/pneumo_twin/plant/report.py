@@ -14,6 +14,9 @@ from pathlib import Path
 
 __all__ = ["report_data", "write_report", "published_totals"]
 
+LEGEND_UNITS = 12
+"""Most units whose curves the plots label in a legend (more would hide the curves)."""
+
 
 def published_totals(monitor):
     """Messages published per topic by the plant's nodes: the sum of the ``published:<topic>``
@@ -149,7 +152,8 @@ def _write_plots(data, directory):
     ax.set_ylabel("electrical energy per cycle [J]")
     ax.set_title(f"{data['plant']}: E_c per cycle ({data['accounting']}) and steady-state E_ss")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    if len(units) <= LEGEND_UNITS:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     _atomic_write(directory / "energy_per_cycle.png",
                   lambda tmp: fig.savefig(tmp, format="png", dpi=100))
@@ -173,10 +177,14 @@ def _write_plots(data, directory):
                     label=f"{key} at the valve inlet")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("p_s [bar abs]")
-    ax.set_title(f"{data['plant']}: supply pressure per unit (thin: network at the valve "
-                 f"inlet; thick: filtered, as the unit holds it)", fontsize=9)
+    if data.get("layout") == "composed":
+        what = "at each valve inlet, as the unit sees it (coupled as offline)"
+    else:
+        what = "thin: network at the valve inlet; thick: filtered, as the unit holds it"
+    ax.set_title(f"{data['plant']}: supply pressure per unit ({what})", fontsize=9)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    if len(supply) <= LEGEND_UNITS:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     _atomic_write(directory / "supply_pressure.png",
                   lambda tmp: fig.savefig(tmp, format="png", dpi=100))
