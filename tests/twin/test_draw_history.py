@@ -1,19 +1,20 @@
-"""The distribution node's history of a unit's cumulative draw: what the network is told to
-deliver, block by block, from SupplyDraw samples that may be late, lost or first seen late."""
+"""The distribution's history of a unit's cumulative draw (models/draw_history.py, no ROS):
+what the network is told to deliver, block by block, from SupplyDraw samples that may be late,
+lost or first seen late."""
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.ros      # the node module imports rclpy
-
 SAMPLE = 2e-3                     # [s]
 
 
-def _history():
-    from pneumo_twin.nodes.distribution_node import _UnitDraw
+def _history(alive=None):
+    from pneumo_twin.models.draw_history import DrawHistory
 
-    return _UnitDraw("unit_b")
+    return DrawHistory("unit_b", SimpleNamespace(alive=alive))
 
 
 def _samples(start, count, flow, mass0):
@@ -45,3 +46,14 @@ def test_mass_drawn_before_the_first_sample_is_not_pushed_through_the_network():
     assert np.all(target[grid < 2.448] == 0.0)
     np.testing.assert_allclose(np.diff(target[grid >= 2.448]) / SAMPLE, 0.002, rtol=1e-9)
     assert draw.last[1] == pytest.approx(drawn_unseen + 0.002 * 9 * SAMPLE)
+
+
+def test_a_gone_publisher_is_not_extrapolated():
+    """Once the unit's publisher is gone (killed), its history is held at the last sample:
+    no more mass is asked of the network than it reported."""
+    grid = np.arange(0.0, 0.05, SAMPLE)
+    for alive, expected in ((True, 0.02 * 0.01 + 0.01 * 0.02), (False, 0.02 * 0.01)):
+        draw = _history(alive=alive)
+        draw.add(*_samples(0.0, 11, 0.01, 0.0))         # 10 g/s up to 0.02 s
+        target = draw.target(grid, extrapolation_limit=0.02)
+        assert target[-1] == pytest.approx(expected)

@@ -20,14 +20,12 @@ Offers:
 - ``UnitOutput``: what one unit produced since it was last taken (draw samples, end-stop
   events, valve switches, completed cycles).
 - ``LiveMachine``: the co-simulation, its clock pacing and its outputs.
-- ``TickStats``: lag and tick-delay statistics of a real-time loop (percentiles, overruns).
 """
 
 from __future__ import annotations
 
 import bisect
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,7 +36,7 @@ from pneumo_twin.models.coupling import DEFAULT_COUPLING_INTERVAL
 from pneumo_twin.models.machine import MachineCoSimulation
 from pneumo_twin.models.work_cycle import WorkCycleController
 
-__all__ = ["StampedCommands", "UnitOutput", "LiveMachine", "TickStats", "CONTROLLERS"]
+__all__ = ["StampedCommands", "UnitOutput", "LiveMachine", "CONTROLLERS"]
 
 CONTROLLERS = ("work_cycle", "stamped")
 """``work_cycle``: the configured work cycles played in the process (controller stand-in);
@@ -100,6 +98,10 @@ class StampedCommands:
 
     def rewind(self, time):
         """Nothing to forget: the command is a function of the queue."""
+
+    def next_end_marker(self):
+        """The earliest queued end-marker time [s] (inf if none)."""
+        return min(self._markers, default=math.inf)
 
     def take_end_markers(self, until):
         """The end-marker times <= ``until`` [s], removed from the queue."""
@@ -212,23 +214,53 @@ class LiveMachine:
         return self.simulation.coupling_interval
 
     def advance_to(self, time):
-        """Advance by whole blocks as far as ``time`` [s]; return the blocks run."""
-        blocks = self.simulation.advance_to(time)
-        self.blocks += blocks
-        if blocks:
-            # end markers close a cycle at the end of the block that holds them
-            now = self.time
-            for j, controller in enumerate(self.simulation.controllers):
-                for _ in controller.take_end_markers(now):
-                    record = self.simulation.trackers[j].close(now,
-                                                               self.simulation.models[j].totals)
-                    if record is not None:
-                        self.outputs[j].records.append(record)
-                if self.controller_kind == "stamped":
-                    controller.forget_before(now)
-        for records in self.simulation.records.values():
+        """Advance by whole blocks as far as ``time`` [s]; return the blocks run.
+
+        An end marker (the end of the played cycles, or an external controller's) closes the
+        open cycle at the end of the block that holds it: near one, the machine advances a
+        block at a time.
+        """
+        simulation = self.simulation
+        total = 0
+        while True:
+            marker = self._next_marker()
+            limit = time
+            if marker <= time:        # stop at the end of the block that holds it
+                limit = min(time, math.ceil(marker / self.block - 1e-9) * self.block)
+                limit = max(limit, simulation.time + self.block)
+            blocks = simulation.advance_to(limit)
+            total += blocks
+            if blocks:
+                self._close_ended_cycles()
+            if blocks == 0 or simulation.time + self.block > time + 1e-9 * self.block:
+                break
+        self.blocks += total
+        for records in simulation.records.values():
             records.clear()       # handed out in the outputs: memory stays bounded
-        return blocks
+        return total
+
+    def _next_marker(self):
+        """Earliest time an end marker may fall at [s]: a queued one, or, for a unit in the
+        last of its played cycles, the next block (its end is found by the model's events)."""
+        marker = math.inf
+        for controller in self.simulation.controllers:
+            if isinstance(controller, StampedCommands):
+                marker = min(marker, controller.next_end_marker())
+            elif controller.cycles is not None and not controller.end_taken \
+                    and len(controller.forward_switch_times) >= controller.cycles:
+                marker = min(marker, self.time)
+        return marker
+
+    def _close_ended_cycles(self):
+        now = self.time
+        for j, controller in enumerate(self.simulation.controllers):
+            for _ in controller.take_end_markers(now):
+                record = self.simulation.trackers[j].close(now,
+                                                           self.simulation.models[j].totals)
+                if record is not None:
+                    self.outputs[j].records.append(record)
+            if self.controller_kind == "stamped":
+                controller.forget_before(now)
 
     # -- inputs ---------------------------------------------------------------------------
 
@@ -301,69 +333,3 @@ class LiveMachine:
     def last_supply_block(self):
         """The supply's ``SupplyBlock`` of the last block (None before the first)."""
         return self.simulation._last_supply_block
-
-
-class TickStats:
-    """Lag and tick-delay statistics of a real-time loop.
-
-    ``lag`` is the clock time at the end of a tick minus the model time it reached; ``delay``
-    how much later than one period after the previous tick a tick started. A tick with either
-    above ``lag_limit`` is an overrun. Percentiles over the last ``history`` ticks.
-
-    Parameters
-    ----------
-    period : float
-        Tick period [s].
-    lag_limit : float
-        [s].
-    history : int
-        Ticks kept for the percentiles.
-    """
-
-    def __init__(self, period, lag_limit, history=6000):
-        self.period = float(period)
-        self.lag_limit = float(lag_limit)
-        self.lags = deque(maxlen=history)
-        self.delays = deque(maxlen=history)
-        self.reset()
-
-    def reset(self):
-        """Forget everything (the start-up is not the loop keeping up)."""
-        self.ticks = 0
-        self.overruns = 0
-        self.max_lag = 0.0
-        self.max_delay = 0.0
-        self.last_lag = 0.0
-        self.last_overrun = -math.inf
-        self._last_start = None
-        self.lags.clear()
-        self.delays.clear()
-
-    def record(self, start, lag):
-        """One tick that started at clock time ``start`` [s] and ended ``lag`` [s] behind;
-        return True when it is an overrun."""
-        delay = 0.0 if self._last_start is None else start - self._last_start - self.period
-        self._last_start = start
-        self.ticks += 1
-        self.last_lag = lag
-        self.max_lag = max(self.max_lag, lag)
-        self.max_delay = max(self.max_delay, delay)
-        self.lags.append(lag)
-        self.delays.append(delay)
-        overrun = lag > self.lag_limit or delay > self.lag_limit
-        if overrun:
-            self.overruns += 1
-            self.last_overrun = start
-        return overrun
-
-    def percentile(self, which, q):
-        """``q``-th percentile of ``"lag"`` or ``"delay"`` [s] (NaN before any tick)."""
-        values = self.lags if which == "lag" else self.delays
-        return float(np.percentile(np.fromiter(values, float), q)) if values else math.nan
-
-    def summary(self):
-        """The figures for the diagnostics: ticks, overruns, lags and delays [s]."""
-        return {"ticks": self.ticks, "overruns": self.overruns, "lag": self.last_lag,
-                "max_lag": self.max_lag, "max_tick_delay": self.max_delay,
-                "lag_p50": self.percentile("lag", 50), "lag_p99": self.percentile("lag", 99),
-                "tick_delay_p99": self.percentile("delay", 99), "lag_limit": self.lag_limit}

@@ -169,6 +169,11 @@ class WorkCycleController:
         """End of the last of ``cycles`` cycles [s] (inf until known, or without a limit)."""
         return self._state["end_time"]
 
+    @property
+    def end_taken(self):
+        """True once ``take_end_markers`` handed the end of the played cycles out."""
+        return self._end_taken
+
     def take_end_markers(self, until):
         """``[end_time]`` once the played cycles ended by ``until`` [s], else ``[]`` (the
         caller closes the last cycle there)."""

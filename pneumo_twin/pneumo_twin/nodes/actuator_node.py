@@ -34,9 +34,6 @@ from __future__ import annotations
 import bisect
 import math
 import time
-from collections import deque
-
-import numpy as np
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -49,6 +46,7 @@ from pneumo_twin.models.cycle_energy import energy_reference
 from pneumo_twin.models.cycle_records import CycleTracker
 from pneumo_twin.models.throttle_target import resolve_unit
 from pneumo_twin.models.measured import plant_specific_energy
+from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, draw_message, phase_of,
                                              report_message, state_message)
@@ -148,14 +146,10 @@ class ActuatorNode(Node):
         self._draw_messages = 0
         self._draw_dropped = 0
         self._state_due = 0.0
-        self._last_target = None
-        self.stats = {"ticks": 0, "overruns": 0, "max_lag": 0.0, "last_lag": 0.0,
-                      "max_tick_delay": 0.0, "cycles": 0}
-        self._overrun_time = -math.inf
+        self.stats = TickStats(self.period, self.lag_limit, history=LAG_HISTORY)
+        self.cycles = 0
         self._supply_liveness = PublisherLiveness()
         self._cycling = False
-        self._lags = deque(maxlen=LAG_HISTORY)
-        self._delays = deque(maxlen=LAG_HISTORY)
 
         machine, unit = self.machine.name, self.unit.name
         counted = {"publisher_class": CountingPublisher}  # published:<topic> in diagnostics
@@ -189,7 +183,7 @@ class ActuatorNode(Node):
             if parameter.name == "state_rate":
                 self.state_period = 1.0 / parameter.value
             elif parameter.name == "lag_limit":
-                self.lag_limit = float(parameter.value)
+                self.lag_limit = self.stats.lag_limit = float(parameter.value)
             elif parameter.name == "drop_every_n_draw":
                 self.drop_every = int(parameter.value)
             elif parameter.name == "inject_delay":
@@ -241,15 +235,11 @@ class ActuatorNode(Node):
         if self._cycling is False and self._pending:
             # real-time figures count from the first valve command on
             self._cycling = True
-            self.stats.update(max_lag=0.0, max_tick_delay=0.0, overruns=0, ticks=0)
-            self._lags.clear()
-            self._delays.clear()
+            self.stats.reset()
         if self.inject_delay > 0.0:
             end = time.perf_counter() + self.inject_delay
             while time.perf_counter() < end:
                 pass
-        delay = 0.0 if self._last_target is None else target - self._last_target - self.period
-        self._last_target = target
         self.advance_to(target)
         if target >= self._draw_due:
             self.publish_draw()
@@ -257,19 +247,9 @@ class ActuatorNode(Node):
         if target >= self._state_due:
             self.publish_state()
             self._state_due = target + self.state_period * 0.999
-        lag = self.clock.now() - target
-        stats = self.stats
-        stats["ticks"] += 1
-        stats["last_lag"] = lag
-        stats["max_lag"] = max(stats["max_lag"], lag)
-        stats["max_tick_delay"] = max(stats["max_tick_delay"], delay)
-        self._lags.append(lag)
-        self._delays.append(delay)
-        if lag > self.lag_limit or delay > self.lag_limit:
-            stats["overruns"] += 1
-            first = self._overrun_time < target - self.diagnostics_period_s()
-            self._overrun_time = target
-            if first:
+        last_overrun = self.stats.last_overrun
+        if self.stats.record(target, self.clock.now() - target):
+            if last_overrun < target - self.diagnostics_period_s():
                 self.diagnostics.publish()
 
     def diagnostics_period_s(self):
@@ -363,17 +343,16 @@ class ActuatorNode(Node):
         """CycleReport of a completed cycle."""
         self.report_pub.publish(report_message(self.clock, self.machine.name, self.unit.name,
                                                record, self.reference))
-        self.stats["cycles"] += 1
+        self.cycles += 1
 
     def collect_diagnostics(self):
         stats = self.stats
         now = self.clock.now() or 0.0
-        lagging = now - self._overrun_time < self.diagnostics_period_s()
-        if lagging:
+        if now - stats.last_overrun < self.diagnostics_period_s():
             level = "WARN"
-            message = (f"behind real time: lag {stats['last_lag'] * 1e3:.2f} ms, max "
-                       f"{stats['max_lag'] * 1e3:.2f} ms, max tick delay "
-                       f"{stats['max_tick_delay'] * 1e3:.2f} ms, {stats['overruns']} overruns")
+            message = (f"behind real time: lag {stats.last_lag * 1e3:.2f} ms, max "
+                       f"{stats.max_lag * 1e3:.2f} ms, max tick delay "
+                       f"{stats.max_delay * 1e3:.2f} ms, {stats.overruns} overruns")
         elif self._supply_liveness.alive is False:
             level = "WARN"
             message = ("supply publisher " + ("stopped" if self._supply_liveness.ended
@@ -381,19 +360,13 @@ class ActuatorNode(Node):
                        + ": holding the last supply pressure")
         else:
             level = "OK"
-            message = f"real time, {stats['overruns']} overruns"
-        values = {
-            "model_time": self.model.time, "lag": stats["last_lag"], "max_lag": stats["max_lag"],
-            "max_tick_delay": stats["max_tick_delay"], "overruns": stats["overruns"],
-            "ticks": stats["ticks"], "lag_limit": self.lag_limit,
-            "lag_p50": _percentile(self._lags, 50), "lag_p99": _percentile(self._lags, 99),
-            "tick_delay_p99": _percentile(self._delays, 99),
-            "cumulative_mass": self._last_draw[1],
-            "cumulative_mass_time": self._last_draw[0],
-            "draw_messages": self._draw_messages, "draw_dropped": self._draw_dropped,
-            "cycles": stats["cycles"], "supply_pressure": float(self.filter.pressure),
-            "supply_messages": self._supply_messages,
-        }
+            message = f"real time, {stats.overruns} overruns"
+        values = dict(stats.summary(), model_time=self.model.time,
+                      cumulative_mass=self._last_draw[1],
+                      cumulative_mass_time=self._last_draw[0],
+                      draw_messages=self._draw_messages, draw_dropped=self._draw_dropped,
+                      cycles=self.cycles, supply_pressure=float(self.filter.pressure),
+                      supply_messages=self._supply_messages)
         return level, message, values
 
     def finish(self, timeout=1.0):
@@ -403,10 +376,6 @@ class ActuatorNode(Node):
         if timeout > 0:
             self.draw_pub.wait_for_all_acked(_duration(timeout))
         self.diagnostics.flush(timeout)
-
-
-def _percentile(values, q):
-    return float(np.percentile(np.fromiter(values, float), q)) if values else math.nan
 
 
 def _duration(seconds):

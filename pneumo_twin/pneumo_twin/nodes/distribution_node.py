@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import deque
 
 import numpy as np
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -40,6 +39,7 @@ from pneumo_msgs.msg import DistributionState, SupplyDraw, SupplyPressure
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.coupling import (DEFAULT_COUPLING_INTERVAL, DEFAULT_GRID_SPACING,
                                          supply_time_step)
+from pneumo_twin.models.draw_history import DrawHistory
 from pneumo_twin.models.supply_network import build_supply
 from pneumo_twin.physics.constants import (ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)
@@ -76,61 +76,6 @@ PARAMS = PLANT_PARAMS + (
     Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
           floats=(0.1, 60.0), read_only=False),
 )
-
-
-class _UnitDraw:
-    """Received cumulative-mass history of one unit (model time of the distribution node)."""
-
-    def __init__(self, name, logger=None):
-        self.name = name
-        self.times = deque()
-        self.masses = deque()
-        self.flow = 0.0          # last known mean flow [kg/s]
-        self.messages = 0
-        self.liveness = PublisherLiveness(logger, f"unit {name}: draw publisher")
-        self.unseen_mass = 0.0   # drawn before the first sample received [kg]
-
-    @property
-    def alive(self):
-        """None before the draw publisher is seen, True while alive, False once gone."""
-        return self.liveness.alive
-
-    def add(self, times, masses):
-        for t, m in zip(times, masses):
-            if self.times and t <= self.times[-1]:
-                continue
-            if self.times:
-                self.flow = (m - self.masses[-1]) / (t - self.times[-1])
-            else:
-                # What the unit drew before this node received it (discovery matched late,
-                # or this node restarted) never went through the network: pushed through
-                # now, it would be a burst at the choked limit that empties the supply pipe.
-                # It counts as delivered; the history starts here.
-                self.unseen_mass = float(m)
-            self.times.append(t)
-            self.masses.append(m)
-
-    def trim(self, before):
-        """Forget the samples before ``before`` [s] but the last one of them."""
-        while len(self.times) > 2 and self.times[1] < before:
-            self.times.popleft()
-            self.masses.popleft()
-
-    @property
-    def last(self):
-        return (self.times[-1], self.masses[-1]) if self.times else (None, 0.0)
-
-    def target(self, grid, extrapolation_limit):
-        """Cumulative mass to have delivered at the times ``grid`` [kg]."""
-        if not self.times:
-            return np.zeros(len(grid))
-        times, masses = np.asarray(self.times), np.asarray(self.masses) - self.unseen_mass
-        values = np.interp(grid, times, masses)
-        last_time, last_mass = times[-1], masses[-1]
-        if self.alive is not False:
-            ahead = np.clip(grid - last_time, 0.0, extrapolation_limit)
-            values = np.where(grid > last_time, last_mass + self.flow * ahead, values)
-        return values
 
 
 def choked_mass_flow(sonic_conductance, upstream_pressure, upstream_temperature):
@@ -185,7 +130,8 @@ class DistributionNode(Node):
         self.draw_delay = float(values["draw_delay"])
         self.lag_limit = float(values["lag_limit"])
         self.names = tuple(unit.name for unit in machine.units)
-        self.draws = {name: _UnitDraw(name, self.get_logger()) for name in self.names}
+        self.draws = {name: DrawHistory(name, PublisherLiveness(
+            self.get_logger(), f"unit {name}: draw publisher")) for name in self.names}
         # No unit can draw (or push back) more than its directional valve's choked flow at
         # the distribution pressure (Eq. 10 with Phi = 1): the bound keeps a catch-up of
         # late or lost draws physical, so it cannot break the network's CFL limit.

@@ -47,7 +47,8 @@ from pneumo_msgs.msg import ActuatorState, CycleReport, DistributionState, Suppl
 from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models.coupling import COUPLINGS, DEFAULT_COUPLING, DEFAULT_GRID_SPACING
 from pneumo_twin.models.cycle_energy import energy_reference
-from pneumo_twin.models.live_machine import CONTROLLERS, LiveMachine, TickStats
+from pneumo_twin.models.live_machine import CONTROLLERS, LiveMachine
+from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.nodes import interface
