@@ -22,6 +22,11 @@ quantity               column names                                converted to
 ``cumulative_mass``    ``cumulative_mass_kg``, ``_g``              kg
 ``valve_command``      ``valve_command`` (no unit)                 - (e.g. 0/1 or 0/24 V)
 ``cycle_marker``       ``cycle_marker`` (no unit)                  - (rises at a new cycle)
+``position``           ``position_m``, ``position_mm``             m
+``chamber_pressure_*`` ``chamber_pressure_alpha_bar_g``, ...       Pa absolute, > 0
+``supply_pressure``    ``_Pa``, ``_kPa``, ``_MPa``, ``_bar``,      Pa absolute, > 0
+                       ``_bar_a`` (absolute); ``_Pa_g``, ``_kPa_g``,
+                       ``_MPa_g``, ``_bar_g`` (gauge, + 101325 Pa)
 =====================  ==========================================  ======================
 
 Other columns are allowed and ignored. Every problem is a :class:`RecordError` naming the file,
@@ -44,6 +49,14 @@ from pneumo_twin.physics.constants import STANDARD_AMBIENT_PRESSURE
 __all__ = ["RecordError", "Record", "QUANTITIES", "read_record", "read_tank_filling_record",
            "read_flow_record", "write_record"]
 
+# Pressures of an actuation-unit record: absolute (bar, bar_a, Pa, kPa, MPa) or gauge (_g,
+# + 101325 Pa here; pneumo_twin.models.unit_record re-references gauge to the plant's p_a).
+_UNIT_PRESSURES = {"Pa": (1.0, 0.0), "kPa": (1e3, 0.0), "MPa": (1e6, 0.0), "bar": (1e5, 0.0),
+                   "bar_a": (1e5, 0.0), "Pa_g": (1.0, STANDARD_AMBIENT_PRESSURE),
+                   "kPa_g": (1e3, STANDARD_AMBIENT_PRESSURE),
+                   "MPa_g": (1e6, STANDARD_AMBIENT_PRESSURE),
+                   "bar_g": (1e5, STANDARD_AMBIENT_PRESSURE)}
+
 # quantity -> (SI unit, {accepted unit suffix: (factor, offset)}, lower bound, bound inclusive)
 QUANTITIES = {
     "time": ("s", {"s": (1.0, 0.0), "ms": (1e-3, 0.0), "min": (60.0, 0.0)}, None, None),
@@ -55,6 +68,10 @@ QUANTITIES = {
     "cumulative_mass": ("kg", {"kg": (1.0, 0.0), "g": (1e-3, 0.0)}, None, None),
     "valve_command": ("-", {"": (1.0, 0.0)}, None, None),
     "cycle_marker": ("-", {"": (1.0, 0.0)}, None, None),
+    "position": ("m", {"m": (1.0, 0.0), "mm": (1e-3, 0.0)}, None, None),
+    "chamber_pressure_alpha": ("Pa", _UNIT_PRESSURES, 0.0, False),
+    "chamber_pressure_beta": ("Pa", _UNIT_PRESSURES, 0.0, False),
+    "supply_pressure": ("Pa", _UNIT_PRESSURES, 0.0, False),
 }
 """Known record quantities: SI unit, accepted unit suffixes (factor, offset), lower bound."""
 
