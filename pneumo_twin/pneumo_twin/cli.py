@@ -66,6 +66,8 @@ SUBCOMMANDS: list[Subcommand] = [
                         "overestimation, grid study"),
     command("pspec", "compressor specific power P_spec(p) from a tank-filling record"),
     command("measure", "air mass and energy per cycle from a measured flow record"),
+    command("validate", "a unit's model against a measured record (paper Table 1 errors)"),
+    command("calibrate", "fit a unit's unknown parameters to a measured record"),
     command("bag", "check, repair and assess recorded bags (info, recover, report)"),
     command("replay", "publish a recorded bag with its original timing"),
     command("bench", "speed benchmarks (model, supply, ...)"),

@@ -34,8 +34,10 @@ times, s the configured stroke and t_es the time from a valve switch to the end-
   end-stop both traces reach: ``100 (sum t_es,exp - sum t_es) / sum t_es,exp`` (the paper's
   value for a record of one motion);
 - ``x~_rms = 100 sqrt(mean_k (x^_k - x_k)^2) / s`` [%];
-- ``p~_cz,rms = 100 sqrt(mean_k (p^_z,k - p_z,k)^2) / (max_k p_z,k - min_k p_z,k)`` [%], the
-  full range of the measured pressure variation of chamber z.
+- ``p~_cz,rms = 100 sqrt(mean_k (p^_z,k - p_z,k)^2) / (p_max - p_min)`` [%], with p_max and
+  p_min the highest and lowest measured pressure of either chamber: the full range of the
+  pressure variation of the record (both chambers share it, so a chamber that hardly varies
+  in a record does not inflate its figure).
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ from pneumo_twin.models.measured import cumulative_mass, cycle_masses, rising_ed
 from pneumo_twin.models.parameters import Ambient, HeatExchange
 
 __all__ = ["ScheduledValveCommand", "replay_record", "Replay", "modelling_errors",
-           "ModellingErrors", "Motion", "residuals", "time_to_end_stop", "cycle_air_masses",
+           "ModellingErrors", "Motion", "residuals", "pressure_range", "time_to_end_stop", "cycle_air_masses",
            "SensorModel", "synthetic_unit_record", "with_heat_exchange", "END_STOP_TOLERANCE"]
 
 END_STOP_TOLERANCE = 0.002
@@ -269,13 +271,13 @@ class ModellingErrors:
     position_rms_pct : float
         x~_rms [% of the stroke].
     chamber_pressure_alpha_rms_pct, chamber_pressure_beta_rms_pct : float
-        p~_c,alpha,rms and p~_c,beta,rms [% of the measured range of that chamber].
+        p~_c,alpha,rms and p~_c,beta,rms [% of the full measured pressure range].
     motions : tuple of Motion
         Every motion of the record.
     stroke : float
         s [m].
-    pressure_range_alpha, pressure_range_beta : float
-        max - min of the measured chamber pressures [Pa].
+    pressure_range : float
+        p_max - p_min of the measured chamber pressures, both chambers [Pa].
     """
 
     time_to_end_stop_pct: float
@@ -284,8 +286,7 @@ class ModellingErrors:
     chamber_pressure_beta_rms_pct: float
     motions: tuple
     stroke: float
-    pressure_range_alpha: float
-    pressure_range_beta: float
+    pressure_range: float
 
     def as_dict(self):
         """The four figures by their Table 1 names [%]."""
@@ -377,17 +378,15 @@ def modelling_errors(record, replay, stroke):
     measured_total = sum(m.measured for m in both)
     t_es = (100.0 * (measured_total - sum(m.simulated for m in both)) / measured_total
             if both and measured_total > 0 else math.nan)
-    range_alpha = float(np.ptp(record.chamber_pressure_alpha))
-    range_beta = float(np.ptp(record.chamber_pressure_beta))
+    full_range = pressure_range(record)
     return ModellingErrors(
         time_to_end_stop_pct=t_es,
         position_rms_pct=100.0 * _rms(replay.position - record.position) / stroke,
         chamber_pressure_alpha_rms_pct=100.0 * _rms(
-            replay.chamber_pressure_alpha - record.chamber_pressure_alpha) / range_alpha,
+            replay.chamber_pressure_alpha - record.chamber_pressure_alpha) / full_range,
         chamber_pressure_beta_rms_pct=100.0 * _rms(
-            replay.chamber_pressure_beta - record.chamber_pressure_beta) / range_beta,
-        motions=tuple(motions), stroke=float(stroke), pressure_range_alpha=range_alpha,
-        pressure_range_beta=range_beta)
+            replay.chamber_pressure_beta - record.chamber_pressure_beta) / full_range,
+        motions=tuple(motions), stroke=float(stroke), pressure_range=full_range)
 
 
 def residuals(record, replay, stroke):
@@ -396,15 +395,21 @@ def residuals(record, replay, stroke):
     Returns
     -------
     ndarray, shape (3, N)
-        ``100 (x^_k - x_k) / s``, ``100 (p^_z,k - p_z,k) / (max p_z - min p_z)``; the RMS of
+        ``100 (x^_k - x_k) / s``, ``100 (p^_z,k - p_z,k) / (p_max - p_min)``; the RMS of
         each row is ``x~_rms``, ``p~_c,alpha,rms``, ``p~_c,beta,rms``.
     """
-    range_alpha = float(np.ptp(record.chamber_pressure_alpha))
-    range_beta = float(np.ptp(record.chamber_pressure_beta))
+    full_range = pressure_range(record)
     return np.vstack([
         100.0 * (replay.position - record.position) / stroke,
-        100.0 * (replay.chamber_pressure_alpha - record.chamber_pressure_alpha) / range_alpha,
-        100.0 * (replay.chamber_pressure_beta - record.chamber_pressure_beta) / range_beta])
+        100.0 * (replay.chamber_pressure_alpha - record.chamber_pressure_alpha) / full_range,
+        100.0 * (replay.chamber_pressure_beta - record.chamber_pressure_beta) / full_range])
+
+
+def pressure_range(record):
+    """p_max - p_min of the measured chamber pressures, both chambers [Pa] (Table 1's full
+    range of pressure variation)."""
+    both = np.concatenate([record.chamber_pressure_alpha, record.chamber_pressure_beta])
+    return float(np.max(both) - np.min(both))
 
 
 def cycle_air_masses(record, replay):
