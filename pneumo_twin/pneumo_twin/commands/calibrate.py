@@ -238,8 +238,9 @@ def _print_result(result):
     print(" " * 25 + " ".join(f"{n:>10}" for n in names))
     for p, row in zip(result.parameters, result.statistics.correlation):
         print(f"  {p.name:<23}" + " ".join(f"{c:>10.3f}" for c in row))
-    print(f"(uncertainties: s^2 (J^T J)^-1 times the residuals' autocorrelation time "
-          f"{result.statistics.autocorrelation_time:.1f} samples)")
+    print(f"(uncertainties: Newey-West sandwich over the residuals' autocorrelation; their "
+          f"mean autocorrelation time is {result.statistics.autocorrelation_time:.1f} "
+          f"samples)")
     print()
     print("Table 1 [%]     t_es     x_rms  p_ca,rms  p_cb,rms")
     for label, errors in (("start", result.errors_before), ("fitted", result.errors_after)):

@@ -29,11 +29,15 @@ Uncertainty
 -----------
 At the optimum z* (the fitted variables: ln of positive parameters, an offset over a
 reference scale for the others) with Jacobian J and residuals r (n values, p parameters),
-``cov(z) = s^2 (J^T J)^-1 tau`` with ``s^2 = r.r / (n - p)`` and tau the integrated
-autocorrelation time of the residuals, in samples (Geyer's initial positive sequence, pooled
-over the three channels): model error makes neighbouring residuals alike, so only about n / tau
-of them are independent. Without that factor the uncertainty of a fit with a wrong heat model
-would be an order of magnitude too small. A parameter is **not identified** when its relative
+``cov(z) = (J^T J)^-1 [sum_c J_c^T Omega_c J_c] (J^T J)^-1``, the Newey-West sandwich: per
+channel c (x, p_c,alpha, p_c,beta), Omega_c holds the autocovariance of its residuals up to the
+lag where Geyer's initial positive sequence stops, with Bartlett weights. Model error and the
+noise of the recorded p_s (which drives the model) make neighbouring residuals alike, so only a
+fraction of the samples are independent; ``s^2 (J^T J)^-1`` (white residuals) would give an
+uncertainty several times too small. ``autocorrelation_time`` reports the residuals' mean
+integrated autocorrelation time tau (samples) as a summary. The recorded p_s drives the model,
+and the switch times are known to within a sample interval: input errors the residuals do not
+show. :func:`supply_noise_sensitivity` estimates the scatter they cause, added in quadrature. A parameter is **not identified** when its relative
 standard uncertainty exceeds ``MAX_RELATIVE_UNCERTAINTY`` or its correlation with another
 fitted parameter exceeds ``MAX_CORRELATION`` in magnitude, and **at bound** when the fit stopped
 on a bound (the uncertainty there is meaningless).
@@ -242,27 +246,36 @@ def _pool_residuals(arguments):
     return _residual_vector(*arguments)
 
 
+def _autocorrelation(x):
+    """Autocorrelation rho_k of a series, k = 0 .. n - 1 [-] (FFT, biased estimator)."""
+    x = np.asarray(x, dtype=float)
+    x = x - x.mean()
+    n = x.size
+    variance = float(x @ x)
+    if n < 4 or variance == 0.0:
+        return np.array([1.0])
+    spectrum = np.fft.rfft(x, 2 * n)
+    return np.fft.irfft(spectrum * np.conj(spectrum))[:n] / variance
+
+
+def _positive_sequence_lag(rho):
+    """Geyer's initial positive sequence: the last lag before the first pair of
+    autocorrelations that add up to <= 0."""
+    for k in range(1, rho.size - 1, 2):
+        if rho[k] + rho[k + 1] <= 0.0:
+            return k - 1
+    return rho.size - 1
+
+
 def integrated_autocorrelation_time(series):
     """Integrated autocorrelation time tau = 1 + 2 sum rho_k of a series [samples].
 
     Geyer's initial positive sequence: the sum stops at the first pair of lags whose
     autocorrelations add up to <= 0; 1 for white noise.
     """
-    x = np.asarray(series, dtype=float)
-    x = x - x.mean()
-    n = x.size
-    variance = float(x @ x)
-    if n < 4 or variance == 0.0:
-        return 1.0
-    spectrum = np.fft.rfft(x, 2 * n)
-    rho = np.fft.irfft(spectrum * np.conj(spectrum))[:n] / variance
-    tau = 1.0
-    for k in range(1, n - 1, 2):
-        pair = rho[k] + rho[k + 1]
-        if pair <= 0.0:
-            break
-        tau += 2.0 * pair
-    return float(tau)
+    rho = _autocorrelation(series)
+    lag = _positive_sequence_lag(rho)
+    return float(1.0 + 2.0 * np.sum(rho[1:lag + 1]))
 
 
 @dataclass(frozen=True)
@@ -272,7 +285,7 @@ class ParameterStatistics:
     Attributes
     ----------
     covariance : ndarray, shape (p, p)
-        cov(z) (module docstring) [-].
+        cov(z), the Newey-West sandwich (module docstring) [-].
     sigma : ndarray
         Standard uncertainty of each variable [-] (inf for a variable the data do not see).
     correlation : ndarray, shape (p, p)
@@ -281,6 +294,9 @@ class ParameterStatistics:
         s^2 [%^2].
     autocorrelation_time : float
         tau [samples].
+    supply_noise_sigma : ndarray or None
+        The part of ``sigma`` due to the noise of the recorded p_s that drives the model
+        (:func:`supply_noise_sensitivity`), once :func:`calibrate_unit` has added it [-].
     """
 
     covariance: np.ndarray
@@ -288,6 +304,7 @@ class ParameterStatistics:
     correlation: np.ndarray
     residual_variance: float
     autocorrelation_time: float
+    supply_noise_sigma: np.ndarray | None = None
 
 
 def parameter_statistics(jacobian, residual, channels=1):
@@ -312,6 +329,7 @@ def parameter_statistics(jacobian, residual, channels=1):
     n, p = jacobian.shape
     variance = float(residual @ residual) / max(n - p, 1)
     parts = np.split(residual, channels)
+    blocks = np.split(jacobian, channels)
     weights = np.array([float(part @ part) for part in parts])
     taus = np.array([integrated_autocorrelation_time(part) for part in parts])
     tau = float(weights @ taus / weights.sum()) if weights.sum() > 0 else 1.0
@@ -321,13 +339,95 @@ def parameter_statistics(jacobian, residual, channels=1):
     covariance = np.full((p, p), np.nan)
     if np.any(seen):
         inner = np.linalg.pinv(information[np.ix_(seen, seen)])
-        covariance[np.ix_(seen, seen)] = variance * tau * inner
+        # Newey-West: sum over channels of J_c^T Omega_c J_c, Omega_c the residuals'
+        # autocovariance up to the initial-positive-sequence lag, Bartlett weights.
+        middle = np.zeros((int(seen.sum()), int(seen.sum())))
+        for part, block in zip(parts, blocks):
+            rows = block[:, seen]
+            rho = _autocorrelation(part)
+            lag = _positive_sequence_lag(rho)
+            gamma = rho * float(part @ part) / max(part.size - p / channels, 1.0)
+            middle += gamma[0] * (rows.T @ rows)
+            for k in range(1, lag + 1):
+                weight = 1.0 - k / (lag + 1.0)
+                cross = rows[k:].T @ rows[:-k]
+                middle += weight * gamma[k] * (cross + cross.T)
+        covariance[np.ix_(seen, seen)] = inner @ middle @ inner
     sigma = np.where(seen, np.sqrt(np.abs(np.diag(covariance))), np.inf)
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = covariance / np.outer(sigma, sigma)
     correlation[~np.isfinite(correlation)] = np.nan
     np.fill_diagonal(correlation, 1.0)
     return ParameterStatistics(covariance, sigma, correlation, variance, tau)
+
+
+SUPPLY_NOISE_REPLICAS = 4
+"""Replays with fresh input errors (p_s noise, switch times) that estimate the fit's
+sensitivity to them [-]."""
+
+
+def supply_noise_level(supply_pressure):
+    """Standard deviation of white noise on a sampled p_s [Pa], from its second differences
+    (robust: 1.4826 median |d2| / sqrt(6), which a smooth signal barely moves)."""
+    second = np.diff(np.asarray(supply_pressure, dtype=float), 2)
+    return float(1.4826 * np.median(np.abs(second)) / math.sqrt(6.0))
+
+
+def supply_noise_sensitivity(unit, record, ambient, jacobian, residual, stroke, options,
+                             executor=None, seed=0):
+    """Scatter of the fitted variables due to the errors of the model's inputs [-].
+
+    The recorded p_s and valve switches drive the model, so their errors enter the fit as
+    input errors, which the residual statistics do not see: the noise of p_s, and the switch
+    times, known only to within the sample interval around each edge (the replay takes its
+    middle). The record is replayed ``SUPPLY_NOISE_REPLICAS`` times with fresh noise of the
+    level :func:`supply_noise_level` finds added to p_s and every switch moved by an
+    independent uniform offset within +- half that interval; each change of the residuals
+    moves the optimum by ``-J^+ dr``, and the RMS of those moves is returned. A replica
+    repeats the effect of the true input errors (doubling the noise variance repeats its
+    bias), so this estimates the bias and the scatter they cause.
+    """
+    rng = np.random.default_rng(seed)
+    level = supply_noise_level(record.supply_pressure)
+    tasks = []
+    for _ in range(SUPPLY_NOISE_REPLICAS):
+        index = np.clip(np.searchsorted(record.time, record.switch_times), 1, len(record) - 1)
+        interval = record.time[index] - record.time[index - 1]
+        noisy = dataclasses.replace(
+            record, supply_pressure=record.supply_pressure + rng.normal(0.0, level, len(record)),
+            switch_times=record.switch_times + rng.uniform(-0.5, 0.5, index.size) * interval)
+        tasks.append((unit, _Remeasured(noisy, record), ambient, None, stroke, options))
+    if executor is not None:
+        changes = list(executor.map(_pool_residuals, tasks))
+    else:
+        changes = [_pool_residuals(task) for task in tasks]
+    solve = np.linalg.pinv(jacobian)
+    moves = np.array([-(solve @ (vector - residual)) for vector in changes])
+    return np.sqrt(np.mean(moves ** 2, axis=0))
+
+
+_DRIVES = ("supply_pressure", "switch_times")
+
+
+class _Remeasured:
+    """A record whose p_s and switch times (the model's drive) are ``driven``'s and whose
+    measurements (the comparison) are ``measured``'s."""
+
+    def __init__(self, driven, measured):
+        self._driven, self._measured = driven, measured
+
+    def __getattr__(self, name):
+        source = self._driven if name in _DRIVES else self._measured
+        return getattr(source, name)
+
+    def __len__(self):
+        return len(self._measured)
+
+    def __getstate__(self):
+        return (self._driven, self._measured)
+
+    def __setstate__(self, state):
+        self._driven, self._measured = state
 
 
 @dataclass(frozen=True)
@@ -464,6 +564,11 @@ def calibrate_unit(unit, record, names=DEFAULT_FIT, ambient=None, *, heat=None,
                             options)
     statistics = parameter_statistics(jac, base, channels=3)
     fitted_unit = _unit_for(unit, parameters, z)
+    supply_sigma = supply_noise_sensitivity(fitted_unit, record, ambient, jac, base, stroke,
+                                            options, executor)
+    count += SUPPLY_NOISE_REPLICAS
+    total = np.sqrt(statistics.sigma ** 2 + supply_sigma ** 2)
+    statistics = dataclasses.replace(statistics, sigma=total, supply_noise_sigma=supply_sigma)
     after = replay_record(fitted_unit, record, ambient, **options)
     values = np.array([p.value(float(v)) for p, v in zip(parameters, z)])
     sigmas = np.array([p.sigma(v, s) for p, v, s in zip(parameters, values, statistics.sigma)])
