@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Rerun the case-A calibration of the default plant (issue 4 item 8; docs/calibration.md).
+"""Rerun the case-A calibration of the default plant (docs/calibration.md).
 
 Fits the parameters the paper leaves open -- Coulomb friction F_c [N] and viscous friction c
 [N s/m], and with ``--with-mass`` the moving mass M [kg], shared by the three units -- so that
@@ -14,6 +14,13 @@ M is not identifiable from them (see ``--profile`` and docs/calibration.md).
     python scripts/calibrate_case_a.py --with-mass   # fit M too
     python scripts/calibrate_case_a.py --profile     # refit with F_c, then M, held fixed
     python scripts/calibrate_case_a.py CONFIG --workers 2
+
+The uncertainties, correlations and identifiability flags come from the same machinery as
+``pneumo-twin calibrate`` (pneumo_twin.models.calibration: parameter_statistics,
+identifiability_flags). The residuals differ, and so does the driver: this fit's targets are the
+paper's table cells (E_c of periodic work cycles, 19 numbers in no time order), not a measured
+time history, so there is no record to replay (calibrate_unit) and the residuals are treated as
+independent (no autocorrelation).
 
 Prints the fitted values, the YAML lines to put in config/plant.yaml and the per-cell table
 (paper, model, error) of Tables 2-7. Exit status 1 when a cell misses its target (E_c 1 %,
@@ -31,6 +38,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from pneumo_twin.commands.common import load_plant_or_exit
+from pneumo_twin.models.calibration import identifiability_flags, parameter_statistics
 from pneumo_twin.models.paper_cases import case_cycles
 from pneumo_twin.studies.paper_sweep import paper_specs, result_row, specific_energy_of
 from pneumo_twin.studies.runner import process_pool, run_specs
@@ -89,7 +97,7 @@ def print_table(rows, file=sys.stdout):
 def fit(plant, start, free, specific_energy, pool, workers, lower=LOWER, upper=UPPER):
     """Least-squares fit of the ``free`` parameter indices from ``start``.
 
-    Returns (values, number of evaluations).
+    Returns (values, number of evaluations, scipy's OptimizeResult).
     """
     start = np.asarray(start, dtype=float)
     free = list(free)
@@ -107,7 +115,7 @@ def fit(plant, start, free, specific_energy, pool, workers, lower=LOWER, upper=U
                            xtol=1e-3, ftol=1e-4)
     values = start.copy()
     values[free] = result.x
-    return values, count
+    return values, count, result
 
 
 def profile(plant, start, specific_energy, pool, workers):
@@ -120,11 +128,25 @@ def profile(plant, start, specific_energy, pool, workers):
         for value in grid:
             point = np.array(start, dtype=float)
             point[held] = value
-            values, _ = fit(plant, point, free, specific_energy, pool, workers, lower=lower)
+            values, _, _ = fit(plant, point, free, specific_energy, pool, workers, lower=lower)
             errors = distinct_errors(evaluate(plant, values, specific_energy, pool, workers))
             text = ", ".join(f"{PARAMETERS[i]} = {values[i]:.3g}" for i in free)
             print(f"{PARAMETERS[held]} held at {value:g}: {text}; rms "
                   f"{np.sqrt(np.mean(errors ** 2)):.3f} %, max {np.max(np.abs(errors)):.3f} %")
+
+
+def print_statistics(solution, free, values):
+    """Value +- standard uncertainty, correlations and identifiability of the fitted ones."""
+    statistics = parameter_statistics(solution.jac, solution.fun, time_series=False)
+    names = [PARAMETERS[i] for i in free]
+    fitted = np.asarray(values)[free]
+    at_bound = [bool(solution.active_mask[k]) for k in range(len(free))]
+    flags = identifiability_flags(names, fitted, statistics.sigma, statistics.correlation,
+                                  at_bound)
+    for name, value, sigma, flag in zip(names, fitted, statistics.sigma, flags):
+        print(f"  {name}: {value:.4g} +- {sigma:.2g} [{UNITS[name]}]  {flag or 'identified'}")
+    for i, j in ((i, j) for i in range(len(free)) for j in range(i + 1, len(free))):
+        print(f"  correlation {names[i]} / {names[j]}: {statistics.correlation[i, j]:+.3f}")
 
 
 def main(argv=None):
@@ -145,10 +167,11 @@ def main(argv=None):
     with process_pool(args.workers) as pool:
         if args.profile:
             profile(plant, start, specific_energy, pool, args.workers)
-        values = start
+        values, solution = start, None
         if not args.check:
             free = [0, 1, 2] if args.with_mass else [0, 1]
-            values, evaluations = fit(plant, start, free, specific_energy, pool, args.workers)
+            values, evaluations, solution = fit(plant, start, free, specific_energy, pool,
+                                                args.workers)
         rows = evaluate(plant, values, specific_energy, pool, args.workers)
     errors = distinct_errors(rows)
     print(f"{'fitted' if not args.check else 'evaluated'} in {time.perf_counter() - started:.1f} s"
@@ -158,6 +181,8 @@ def main(argv=None):
     for index, (name, value) in enumerate(zip(PARAMETERS, values)):
         how = "fitted on case A" if index in fitted else "held"
         print(f"  {name}: {value:.4g}  # [{UNITS[name]}] {how}")
+    if solution is not None:
+        print_statistics(solution, free, values)
     print(f"E_c error over the 19 distinct cycles: rms {np.sqrt(np.mean(errors ** 2)):.3f} %, "
           f"max |.| {np.max(np.abs(errors)):.3f} %")
     print_table(rows)

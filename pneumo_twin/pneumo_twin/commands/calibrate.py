@@ -141,7 +141,7 @@ def run(args):
     from pneumo_twin.errors import ConfigError, DomainError, SimulationError
     from pneumo_twin.models.calibration import DEFAULT_FIT, calibrate_unit
 
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     plant, machine, unit, record = resolve_record_unit(args)
     names = tuple(n.strip() for n in args.fit.split(",") if n.strip()) if args.fit else DEFAULT_FIT
     if args.workers < 1:
@@ -220,7 +220,8 @@ def run(args):
     print(f"wrote {', '.join(written)}")
     print(f"timing: fit {result.elapsed:.1f} s ({result.evaluations} replays of "
           f"{len(record)} samples, {args.workers} process(es)); total "
-          f"{time.perf_counter() - started:.1f} s")
+          f"{time.perf_counter() - started:.1f} s, {time.process_time() - cpu_started:.1f} s "
+          f"CPU in the main process")
     return 0
 
 

@@ -120,7 +120,7 @@ def run(args):
     from pneumo_twin.models.record_replay import (cycle_air_masses, modelling_errors,
                                                   replay_record, with_heat_exchange)
 
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     plant, machine, unit, record = resolve_record_unit(args)
     loaded = time.perf_counter() - started
     heats = _heats(args.heat)
@@ -200,7 +200,8 @@ def run(args):
     total = time.perf_counter() - started
     print()
     print(f"wrote {', '.join(os.path.join(args.output, name) for name in written)}")
-    print(f"timing: {total:.2f} s total (plant, record and target resolution {loaded:.2f} s; "
+    print(f"timing: {total:.2f} s total, {time.process_time() - cpu_started:.2f} s CPU "
+          f"(plant, record and target resolution {loaded:.2f} s; "
           + ", ".join(f"{heat} replay {replay.elapsed:.2f} s" for heat, replay in
                       replays.items()) + ")")
     return 0

@@ -17,7 +17,11 @@ fit_parameters
 unit_value, with_unit_value
     Read / set a parameter of an ``ActuationUnit`` by key path.
 parameter_statistics
-    Uncertainties, correlations and identifiability from the Jacobian at the optimum.
+    Uncertainties and correlations from the Jacobian at the optimum.
+identifiability_flags
+    Which fitted parameters the data do not identify, and why.
+supply_noise_sensitivity
+    The scatter of a fit caused by the errors of the record's drive (p_s, switch times).
 ParameterStatistics
     Their values.
 calibrate_unit
@@ -60,6 +64,8 @@ from pneumo_twin.models.record_replay import (modelling_errors, replay_record, r
 
 __all__ = ["FITTABLE", "DEFAULT_FIT", "FitParameter", "fit_parameters", "unit_value",
            "with_unit_value", "parameter_statistics", "ParameterStatistics", "calibrate_unit",
+           "identifiability_flags", "integrated_autocorrelation_time", "supply_noise_level",
+           "supply_noise_sensitivity",
            "Calibration", "MAX_RELATIVE_UNCERTAINTY", "MAX_CORRELATION", "LOG_WINDOW"]
 
 MAX_RELATIVE_UNCERTAINTY = 0.25
@@ -307,7 +313,7 @@ class ParameterStatistics:
     supply_noise_sigma: np.ndarray | None = None
 
 
-def parameter_statistics(jacobian, residual, channels=1):
+def parameter_statistics(jacobian, residual, channels=1, time_series=True):
     """Uncertainties and correlations of least-squares variables (module docstring).
 
     Parameters
@@ -319,6 +325,9 @@ def parameter_statistics(jacobian, residual, channels=1):
     channels : int
         The residual vector is this many equal-length time series one after the other; tau is
         their mean weighted by their sums of squares.
+    time_series : bool
+        False for residuals in no particular order (table cells): ``s^2 (J^T J)^-1``, no
+        autocorrelation.
 
     Returns
     -------
@@ -331,7 +340,8 @@ def parameter_statistics(jacobian, residual, channels=1):
     parts = np.split(residual, channels)
     blocks = np.split(jacobian, channels)
     weights = np.array([float(part @ part) for part in parts])
-    taus = np.array([integrated_autocorrelation_time(part) for part in parts])
+    taus = np.array([integrated_autocorrelation_time(part) if time_series else 1.0
+                     for part in parts])
     tau = float(weights @ taus / weights.sum()) if weights.sum() > 0 else 1.0
     tau = max(tau, 1.0)
     information = jacobian.T @ jacobian
@@ -345,7 +355,7 @@ def parameter_statistics(jacobian, residual, channels=1):
         for part, block in zip(parts, blocks):
             rows = block[:, seen]
             rho = _autocorrelation(part)
-            lag = _positive_sequence_lag(rho)
+            lag = _positive_sequence_lag(rho) if time_series else 0
             gamma = rho * float(part @ part) / max(part.size - p / channels, 1.0)
             middle += gamma[0] * (rows.T @ rows)
             for k in range(1, lag + 1):
@@ -428,6 +438,39 @@ class _Remeasured:
 
     def __setstate__(self, state):
         self._driven, self._measured = state
+
+
+def identifiability_flags(names, values, sigmas, correlation, at_bound=None):
+    """Why each fitted parameter is not identified, ``""`` when it is (module docstring).
+
+    Parameters
+    ----------
+    names : sequence of str
+    values, sigmas : array_like
+        Fitted values and standard uncertainties [their units].
+    correlation : ndarray, shape (p, p)
+    at_bound : sequence of bool, optional
+        Whether the fit stopped on a bound of each parameter.
+
+    Returns
+    -------
+    list of str
+        ``"at bound"``, ``"not identified: relative uncertainty ..."``, ``"not identified:
+        |r| > 0.95 with ..."``, joined by ``"; "``.
+    """
+    flags = []
+    for i, name in enumerate(names):
+        reasons = ["at bound"] if at_bound is not None and at_bound[i] else []
+        relative = sigmas[i] / abs(values[i]) if values[i] != 0 else math.inf
+        if not math.isfinite(relative) or relative > MAX_RELATIVE_UNCERTAINTY:
+            reasons.append(f"not identified: relative uncertainty {relative:.0%}")
+        partners = [names[j] for j in range(len(names))
+                    if j != i and abs(correlation[i, j]) > MAX_CORRELATION]
+        if partners:
+            reasons.append(f"not identified: |r| > {MAX_CORRELATION:g} with "
+                           f"{', '.join(partners)}")
+        flags.append("; ".join(reasons))
+    return flags
 
 
 @dataclass(frozen=True)
@@ -572,22 +615,11 @@ def calibrate_unit(unit, record, names=DEFAULT_FIT, ambient=None, *, heat=None,
     after = replay_record(fitted_unit, record, ambient, **options)
     values = np.array([p.value(float(v)) for p, v in zip(parameters, z)])
     sigmas = np.array([p.sigma(v, s) for p, v, s in zip(parameters, values, statistics.sigma)])
-    flags, identified = [], []
-    for i, parameter in enumerate(parameters):
-        reasons = []
-        span = upper[i] - lower[i]
-        if min(z[i] - lower[i], upper[i] - z[i]) <= 1e-3 * span:
-            reasons.append("at bound")
-        relative = sigmas[i] / abs(values[i]) if values[i] != 0 else math.inf
-        if not math.isfinite(relative) or relative > MAX_RELATIVE_UNCERTAINTY:
-            reasons.append(f"not identified: relative uncertainty {relative:.0%}")
-        partners = [parameters[j].name for j in range(len(parameters))
-                    if j != i and abs(statistics.correlation[i, j]) > MAX_CORRELATION]
-        if partners:
-            reasons.append("not identified: |r| > "
-                           f"{MAX_CORRELATION:g} with {', '.join(partners)}")
-        flags.append("; ".join(reasons))
-        identified.append(not reasons)
+    at_bound = [min(z[i] - lower[i], upper[i] - z[i]) <= 1e-3 * (upper[i] - lower[i])
+                for i in range(z.size)]
+    flags = identifiability_flags([p.name for p in parameters], values, sigmas,
+                                  statistics.correlation, at_bound)
+    identified = [not flag for flag in flags]
     return Calibration(parameters=parameters, values=values, sigmas=sigmas,
                        statistics=statistics, identified=np.array(identified), flags=flags,
                        unit=fitted_unit, errors_before=errors_before,
