@@ -17,7 +17,8 @@ backward strokes in 2 s. They are not measurements.
   find those values.
 - ``unit_a_slow_throttle_synthetic.csv``: the default plant's unit_a as configured (isothermal)
   except throttle beta's orifice at half its conductance: ``pneumo-twin validate`` against the
-  default plant shows the errors of a wrong throttle setting (forward stroke about 1.6 times as long).
+  default plant shows the errors of a wrong throttle setting (the forward stroke takes about 1.6
+  times as long).
 
 Usage: scripts/make_unit_records.py [--output-dir DIR] [--seed N]
 """
@@ -29,7 +30,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 try:
-    import pneumo_twin.models.record_replay  # noqa: F401
+    import pneumo_twin.models.record_replay  # noqa: F401  (installed or on the path?)
 except ImportError:
     sys.path.insert(0, str(REPO / "pneumo_twin"))
 

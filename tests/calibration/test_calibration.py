@@ -12,7 +12,6 @@ from pneumo_twin.models.calibration import (DEFAULT_FIT, FITTABLE, MAX_CORRELATI
                                             calibrate_unit, fit_parameters,
                                             integrated_autocorrelation_time,
                                             parameter_statistics, unit_value, with_unit_value)
-from pneumo_twin.models.record_replay import SensorModel
 from pneumo_twin.models.unit_record import read_unit_record
 
 

@@ -30,7 +30,7 @@ def test_validate_prints_and_writes_table_1_per_heat_model(plant_unit, short_rec
     plant, machine, unit = plant_unit
     path, record, _ = short_record
     assert main(["validate", "--unit", "machine_1/unit_a", str(path), "--output",
-                 str(tmp_path)]) == 0
+                 str(tmp_path), "--no-plot"]) == 0
     out = capsys.readouterr().out
     assert "Table 1" in out and "isothermal" in out and "adiabatic" in out
     assert "timing:" in out
@@ -38,6 +38,13 @@ def test_validate_prints_and_writes_table_1_per_heat_model(plant_unit, short_rec
     direct = modelling_errors(record, replay_record(unit, record, plant.ambient,
                                                     heat="adiabatic"), unit.stroke)
     assert document["table_1"]["adiabatic"] == pytest.approx(direct.as_dict())
+
+
+@pytest.mark.slow
+def test_validate_writes_the_overlay_plot(short_record, tmp_path):
+    path, _, _ = short_record
+    assert main(["validate", "--unit", "unit_a", str(path), "--heat", "adiabatic",
+                 "--output", str(tmp_path)]) == 0
     assert (tmp_path / "overlay.png").stat().st_size > 10_000
 
 

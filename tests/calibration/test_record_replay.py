@@ -67,7 +67,8 @@ def _forward_motion_time(unit, ambient, switch=0.05):
 def test_a_record_of_other_parameters_gives_errors_of_the_right_size(plant_unit, tmp_path,
                                                                      factor):
     plant, machine, unit = plant_unit
-    other = with_unit_value(unit, ORIFICE_BETA, factor * unit.throttle_beta.orifice.sonic_conductance)
+    other = with_unit_value(unit, ORIFICE_BETA,
+                            factor * unit.throttle_beta.orifice.sonic_conductance)
     record, _ = make_record(tmp_path / "other.csv", other, plant.ambient, switches=(0.05, 0.75),
                             duration=0.9, supply_pressure=lambda t: 6.25e5)
     errors = modelling_errors(record, replay_record(unit, record, plant.ambient), unit.stroke)

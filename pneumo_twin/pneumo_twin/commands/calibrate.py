@@ -161,7 +161,8 @@ def run(args):
             pool = process_pool(args.workers)
         result = calibrate_unit(unit, record, names, plant.ambient, heat=args.heat,
                                 executor=pool, progress=progress,
-                                max_evaluations=args.max_evaluations)
+                                max_evaluations=args.max_evaluations,
+                                supply_temperature=machine.supply_temperature)
     except (DomainError, SimulationError) as error:
         print(file=sys.stderr)
         fail(f"{args.unit}: {error}")

@@ -5,7 +5,8 @@ supply pressure p_s as a time-varying boundary condition, once per heat model (`
 default ``isothermal,adiabatic``, the paper's two limits; ``convective:H`` with H in
 W/(m^2 K) too), and compared with the recorded x, p_c,alpha and p_c,beta. Prints the paper's
 Table 1 per heat model (t_es error, x_rms [% of the stroke], p_c,alpha,rms and p_c,beta,rms
-[% of the full measured range of the chamber pressures]; definitions in docs/records.md), the time to end-stop of
+[% of the full measured range of the chamber pressures]; definitions in docs/records.md), the
+time to end-stop of
 every motion, the air mass per cycle simulated against the record's own (when it has a flow
 column), and the timing; writes overlay plots (measured against simulated x, p_alpha,
 p_beta) and ``validation.json`` to ``--output`` (default ``out/validate/``).

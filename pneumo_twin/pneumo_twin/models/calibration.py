@@ -41,10 +41,12 @@ fraction of the samples are independent; ``s^2 (J^T J)^-1`` (white residuals) wo
 uncertainty several times too small. ``autocorrelation_time`` reports the residuals' mean
 integrated autocorrelation time tau (samples) as a summary. The recorded p_s drives the model,
 and the switch times are known to within a sample interval: input errors the residuals do not
-show. :func:`supply_noise_sensitivity` estimates the scatter they cause, added in quadrature. A parameter is **not identified** when its relative
-standard uncertainty exceeds ``MAX_RELATIVE_UNCERTAINTY`` or its correlation with another
-fitted parameter exceeds ``MAX_CORRELATION`` in magnitude, and **at bound** when the fit stopped
-on a bound (the uncertainty there is meaningless).
+show. :func:`supply_noise_sensitivity` estimates the scatter they cause, added in quadrature.
+
+A parameter is **not identified** when its relative standard uncertainty exceeds
+``MAX_RELATIVE_UNCERTAINTY`` or its correlation with another fitted parameter exceeds
+``MAX_CORRELATION`` in magnitude, and **at bound** when the fit stopped on a bound (the
+uncertainty there is meaningless).
 """
 
 from __future__ import annotations
@@ -518,7 +520,8 @@ class Calibration:
 
 
 def calibrate_unit(unit, record, names=DEFAULT_FIT, ambient=None, *, heat=None,
-                   executor=None, progress=None, relative_tolerance=1e-5, max_evaluations=40):
+                   executor=None, progress=None, relative_tolerance=1e-5, max_evaluations=40,
+                   supply_temperature=None):
     """Fit ``names`` of ``unit`` to ``record`` by least squares of the Table 1 errors.
 
     Parameters
@@ -540,6 +543,8 @@ def calibrate_unit(unit, record, names=DEFAULT_FIT, ambient=None, *, heat=None,
         Integrator tolerance [-].
     max_evaluations : int
         Most residual evaluations of the optimiser (Jacobians not counted) [-].
+    supply_temperature : float, optional
+        T_s [K]; T_a if omitted.
 
     Returns
     -------
@@ -550,7 +555,8 @@ def calibrate_unit(unit, record, names=DEFAULT_FIT, ambient=None, *, heat=None,
     unit = with_heat_exchange(unit, heat)
     parameters = fit_parameters(names, unit, float(np.median(record.supply_pressure)), ambient)
     stroke = unit.stroke
-    options = {"relative_tolerance": relative_tolerance}
+    options = {"relative_tolerance": relative_tolerance,
+               "supply_temperature": supply_temperature}
     count = 0
     last = {}
 

@@ -55,7 +55,8 @@ from pneumo_twin.models.measured import cumulative_mass, cycle_masses, rising_ed
 from pneumo_twin.models.parameters import Ambient, HeatExchange
 
 __all__ = ["ScheduledValveCommand", "replay_record", "Replay", "modelling_errors",
-           "ModellingErrors", "Motion", "residuals", "pressure_range", "time_to_end_stop", "cycle_air_masses",
+           "ModellingErrors", "Motion", "residuals", "pressure_range", "time_to_end_stop",
+           "cycle_air_masses",
            "SensorModel", "synthetic_unit_record", "with_heat_exchange", "END_STOP_TOLERANCE"]
 
 END_STOP_TOLERANCE = 0.002
