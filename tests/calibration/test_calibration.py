@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import make_record
+from unit_record_cases import make_record
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.calibration import (DEFAULT_FIT, FITTABLE, MAX_CORRELATION,
                                             calibrate_unit, fit_parameters,

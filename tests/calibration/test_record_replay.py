@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from conftest import make_record
+from unit_record_cases import make_record
 from pneumo_twin.models.actuation_unit import ActuationUnitModel
 from pneumo_twin.models.calibration import with_unit_value
 from pneumo_twin.models.record_replay import (END_STOP_TOLERANCE, Replay, ScheduledValveCommand,

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from conftest import make_record
+from unit_record_cases import make_record
 from pneumo_twin.cli import main
 from pneumo_twin.config import default_config_path, load_plant, unit_by_name
 from pneumo_twin.models.calibration import FITTABLE, unit_value, with_unit_value
