@@ -111,3 +111,22 @@ def test_calibrate_unknown_parameter_is_one_line(short_record, tmp_path, capsys)
               "1", "--output", str(tmp_path)])
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "fit = 'friction': must be one of coulomb_friction" in lines[0]
+
+
+def test_model_layer_imports_no_ros_and_help_stays_light():
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.modules['rclpy'] = None; sys.modules['pneumo_msgs'] = None\n"
+            "import pneumo_twin.models.unit_record, pneumo_twin.models.record_replay\n"
+            "import pneumo_twin.models.calibration\n"
+            "import pneumo_twin.commands.validate, pneumo_twin.commands.calibrate\n"
+            "from pneumo_twin.cli import build_parser\n"
+            "build_parser()\n")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True).returncode == 0
+    # building the parser (pneumo-twin --help) loads neither scipy nor numba nor matplotlib
+    check = ("import sys\nfrom pneumo_twin.cli import build_parser\nbuild_parser()\n"
+             "heavy = [m for m in ('scipy', 'numba', 'matplotlib') if m in sys.modules]\n"
+             "assert not heavy, heavy\n")
+    result = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
