@@ -122,6 +122,9 @@ def test_time_to_end_stop_of_a_ramp_is_exact(velocity, delay, forward):
     expected = delay + stroke * (1.0 - END_STOP_TOLERANCE) / velocity
     assert time_to_end_stop(t, x, switch, 2.0, forward, stroke) == pytest.approx(expected,
                                                                                   abs=1e-9)
-    # a trace that does not move has no time to end-stop
+    # a phase that ends before the end-stop has no time to end-stop
+    end = switch + delay + 0.5 * stroke / velocity
+    assert np.isnan(time_to_end_stop(t, x, switch, end, forward, stroke))
+    # a trace that does not move has none either
     assert np.isnan(time_to_end_stop(t, np.zeros_like(t) if forward else np.full_like(t, stroke),
                                      switch, 2.0, forward, stroke))

@@ -322,7 +322,8 @@ def time_to_end_stop(time, position, switch_time, end_time, forward, stroke,
         The first crossing of ``rest - tolerance s`` (forward; ``rest + tolerance s``
         backward) after the switch, interpolated between samples, minus ``switch_time``;
         ``rest`` is the median position over the last 10 % of the phase. NaN when the trace
-        does not move towards the end-stop by more than 10 tolerances.
+        is still moving then (it spans more than ``tolerance s`` there: the phase ended before
+        the end-stop), or does not move towards the end-stop by more than 10 tolerances.
     """
     t = np.asarray(time, dtype=float)
     x = np.asarray(position, dtype=float)
@@ -331,9 +332,11 @@ def time_to_end_stop(time, position, switch_time, end_time, forward, stroke,
         return math.nan
     phase_t, phase_x = t[inside], x[inside]
     tail = phase_t >= end_time - _REST_FRACTION * (end_time - switch_time)
-    rest = float(np.median(phase_x[tail])) if np.any(tail) else float(phase_x[-1])
     sign = 1.0 if forward else -1.0
     band = tolerance * stroke
+    if np.count_nonzero(tail) < 2 or np.ptp(phase_x[tail]) > band:
+        return math.nan          # still moving at the end of the phase: no end-stop reached
+    rest = float(np.median(phase_x[tail]))
     if sign * (rest - phase_x[0]) < 10.0 * band:
         return math.nan
     level = sign * rest - band
