@@ -1,5 +1,6 @@
-"""Clean shutdown of ``pneumo-twin plant --processes``: SIGTERM leaves no orphan process and
-no partial report; a SIGKILLed launcher takes its node processes with it (PDEATHSIG)."""
+"""Clean shutdown of ``pneumo-twin plant --processes`` (both layouts): SIGTERM leaves no
+orphan process and no partial report; a SIGKILLed launcher takes its node processes with it
+(PDEATHSIG)."""
 from __future__ import annotations
 
 import json
@@ -14,7 +15,8 @@ import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
-NODES = 6   # distribution, 3 actuators, controller, compressor
+NODES = {"nodes": 6,      # distribution, 3 actuators, controller, compressor
+         "composed": 2}   # the machine, the compressor
 
 
 def _children(pid):
@@ -38,30 +40,31 @@ def _alive(pid):
     return state != "Z"
 
 
-def _start(report, env):
+def _start(report, env, layout):
     return subprocess.Popen([sys.executable, "-m", "pneumo_twin.commands.plant", "--processes",
-                             "--quiet", "--report", str(report)], env=env,
+                             "--layout", layout, "--quiet", "--report", str(report)], env=env,
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 
-def _wait_nodes_ready(plant, report, timeout=40.0):
+def _wait_nodes_ready(plant, report, layout, timeout=40.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         logs = list((report / "logs").glob("*.log")) if (report / "logs").is_dir() else []
-        if len(logs) == NODES and all("READY" in p.read_text().split() for p in logs):
+        if len(logs) == NODES[layout] and all("READY" in p.read_text().split() for p in logs):
             return _children(plant.pid)
         assert plant.poll() is None, plant.stderr.read()
         time.sleep(0.1)
     pytest.fail(f"the plant's nodes were not READY within {timeout:.0f} s", pytrace=False)
 
 
-def test_sigterm_stops_everything_and_writes_a_whole_report(tmp_path, ros_env):
+@pytest.mark.parametrize("layout", sorted(NODES))
+def test_sigterm_stops_everything_and_writes_a_whole_report(tmp_path, ros_env, layout):
     report = tmp_path / "report"
-    plant = _start(report, ros_env)
+    plant = _start(report, ros_env, layout)
     try:
-        children = _wait_nodes_ready(plant, report)
-        assert len(children) == NODES
+        children = _wait_nodes_ready(plant, report, layout)
+        assert len(children) == NODES[layout]
         time.sleep(1.0)
         plant.send_signal(signal.SIGTERM)
         code = plant.wait(timeout=30)
@@ -76,14 +79,16 @@ def test_sigterm_stops_everything_and_writes_a_whole_report(tmp_path, ros_env):
     assert not [name for name in files if name.endswith(".tmp")], files
     data = json.loads((report / "report.json").read_text())
     assert data["stopped_by"] == "SIGTERM" and data["mode"] == "processes"
+    assert data["layout"] == layout
     assert set(data["plots"]) <= set(files)
 
 
-def test_killed_launcher_leaves_no_orphans(tmp_path, ros_env):
+@pytest.mark.parametrize("layout", sorted(NODES))
+def test_killed_launcher_leaves_no_orphans(tmp_path, ros_env, layout):
     report = tmp_path / "report"
-    plant = _start(report, ros_env)
+    plant = _start(report, ros_env, layout)
     try:
-        children = _wait_nodes_ready(plant, report)
+        children = _wait_nodes_ready(plant, report, layout)
     finally:
         plant.kill()
         plant.wait()

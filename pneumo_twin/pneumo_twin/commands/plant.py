@@ -139,8 +139,18 @@ def execute(args, config_path, report_dir):
     if report_dir:
         path = write_report(runner, report_dir)
         print(f"report: {path}", file=sys.stderr)
+    if runner.monitor.output_closed:
+        print("pneumo-twin: the live table's output was closed; the run went on to its end",
+              file=sys.stderr)
     failed = runner.stop_reason and runner.stop_reason.startswith("node ")
-    return 1 if failed else 0
+    if failed:
+        return 1
+    incomplete = runner.recording is not None and (
+        runner.recording.metadata is None
+        or runner.recording.summary(published_totals(runner.monitor))["not_recorded"])
+    if runner.stop_reason in ("SIGINT", "SIGTERM") and incomplete:
+        return 130        # interrupted, and the bag does not hold everything (printed above)
+    return 0
 
 
 def _print_bag(runner):

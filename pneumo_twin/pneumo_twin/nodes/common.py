@@ -45,7 +45,7 @@ __all__ = ["Param", "PLANT_PARAMS", "declare_params", "params_help", "load_plant
            "range_check_callback", "Diagnostics", "ModelClock", "NodeStartError", "node_main",
            "split_ros_args", "PlantSelection", "make_executor", "EXECUTOR_ENV",
            "CountingPublisher", "published_counts", "PUBLISHED_PREFIX", "wait_for_recorder",
-           "RECORDER_ENV", "RECORDER_WAIT_TIMEOUT", "PublisherLiveness"]
+           "RECORDER_ENV", "RECORDER_WAIT_TIMEOUT", "PublisherLiveness", "wait_for_delivery"]
 
 
 class NodeStartError(ValueError):
@@ -359,6 +359,22 @@ class PublisherLiveness:
     def _log(self, level, what):
         if self.logger is not None:
             getattr(self.logger, level)(f"{self.label} {what}")
+
+
+def wait_for_delivery(nodes, timeout):
+    """Wait until every subscriber acknowledged what the publishers of ``nodes`` sent, up to
+    ``timeout`` [s] in all (before a process exits: its last messages are not lost)."""
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout
+    for node in nodes:
+        for publisher in node.publishers:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            if not publisher.wait_for_all_acked(Duration(seconds=left)):
+                return False
+    return True
 
 
 class Diagnostics:

@@ -37,7 +37,7 @@ from pneumo_twin.models.measured import specific_power_curve
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, Param,
                                       PublisherLiveness, declare_params, load_plant_selection,
-                                      node_main, range_check_callback)
+                                      node_main, range_check_callback, wait_for_delivery)
 from pneumo_twin.physics.compressor import inlet_density
 from pneumo_twin.physics.energy import JOULES_PER_KWH
 
@@ -276,9 +276,11 @@ class CompressorNode(Node):
 
     def finish(self, timeout=1.0):
         """Publish the last state and diagnostics (after the actuators' last draws); wait up
-        to ``timeout`` [s] for the diagnostics' delivery."""
+        to ``timeout`` [s] for their delivery."""
         self.on_timer()
-        self.diagnostics.flush(timeout)
+        self.diagnostics.publish()
+        if timeout > 0:
+            wait_for_delivery([self], timeout)
 
 
 def _ns(stamp):

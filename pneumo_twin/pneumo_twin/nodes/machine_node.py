@@ -54,7 +54,8 @@ from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
                                       ModelClock, NodeStartError, Param, declare_params,
-                                      load_plant_selection, node_main, range_check_callback)
+                                      load_plant_selection, node_main, range_check_callback,
+                                      wait_for_delivery)
 from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, draw_message, phase_of,
                                              report_message, state_message)
 
@@ -473,19 +474,10 @@ class MachineNode(Node):
             unit.publish_draw(final=True)
             unit.publish_state()
         self.publish_state()
-        nodes = self.nodes
-        for node in nodes:
+        for node in self.nodes:
             node.diagnostics.publish()
         if timeout > 0:
-            from rclpy.duration import Duration
-
-            deadline = time.monotonic() + timeout
-            for node in nodes:
-                for publisher in node.publishers:
-                    left = deadline - time.monotonic()
-                    if left <= 0:
-                        return
-                    publisher.wait_for_all_acked(Duration(seconds=left))
+            wait_for_delivery(self.nodes, timeout)
 
 
 def build_machine(node_name="machine_node", *, context=None, parameter_overrides=None):

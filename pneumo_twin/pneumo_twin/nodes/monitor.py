@@ -9,6 +9,7 @@ Offers: Monitor.
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -45,6 +46,7 @@ class Monitor:
         self.events = []
         self.node = None
         self._header_printed = False
+        self.output_closed = False
         self._lock = threading.Lock()
 
     def create(self, context=None, node_name="plant_monitor"):
@@ -98,9 +100,9 @@ class Monitor:
             self.reports[key].append(row)
         if self.print_table and not self.grouped:
             if not self._header_printed:
-                print(_HEADER.format("unit"), file=self.out)
+                self._print(_HEADER.format("unit"))
                 self._header_printed = True
-            print(_row(key, row), file=self.out, flush=True)
+            self._print(_row(key, row))
 
     def on_machine(self, msg):
         row = {"cycle_index": msg.cycle_index, "period": msg.period,
@@ -111,9 +113,9 @@ class Monitor:
         with self._lock:
             self.machine_energy[msg.machine].append(row)
         if self.print_table and not self.grouped:
-            print(f"{'machine ' + msg.machine:<22} {msg.cycle_index:>5} {msg.period:>9.4f} "
-                  f"{msg.air_mass * 1e3:>8.4f} {msg.energy:>8.1f}  average "
-                  f"{msg.average_power:.1f} W", file=self.out, flush=True)
+            self._print(f"{'machine ' + msg.machine:<22} {msg.cycle_index:>5} "
+                        f"{msg.period:>9.4f} {msg.air_mass * 1e3:>8.4f} {msg.energy:>8.1f}  "
+                        f"average {msg.average_power:.1f} W")
         elif self.print_table:
             self._print_machine_block(msg.machine, row)
 
@@ -127,7 +129,21 @@ class Monitor:
                 name, unit = key.split("/", 1)
                 if name == machine and rows:
                     lines.append(_row("  " + unit, rows[-1]))
-        print("\n".join(lines), file=self.out, flush=True)
+        self._print("\n".join(lines))
+
+    def _print(self, text):
+        """One table line; a closed output (``| head``) ends the table, not the run."""
+        if not self.print_table:
+            return
+        try:
+            print(text, file=self.out, flush=True)
+        except (BrokenPipeError, ValueError):
+            self.print_table = False
+            self.output_closed = True
+            try:      # Python's final flush of the closed pipe must not fail either
+                os.dup2(os.open(os.devnull, os.O_WRONLY), self.out.fileno())
+            except (OSError, ValueError, AttributeError):
+                pass
 
     def on_plant(self, msg):
         self.plant_energy = {"average_power": msg.average_power,

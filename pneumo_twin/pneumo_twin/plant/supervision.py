@@ -29,9 +29,12 @@ def log_tail(path, lines=3):
 
 
 def child_setup(nice):
-    """``preexec_fn`` of a node process: SIGTERM when the parent dies (Linux
-    ``PR_SET_PDEATHSIG``), and the CPU priority ``nice`` when allowed."""
+    """``preexec_fn`` of a node process: a process group of its own (a Ctrl-C at the terminal
+    reaches the launcher alone, which stops the nodes in order: producers first, the recorder
+    last), SIGTERM when the parent dies (Linux ``PR_SET_PDEATHSIG``), and the CPU priority
+    ``nice`` when allowed."""
     def setup():
+        os.setpgrp()
         try:
             import ctypes
 
