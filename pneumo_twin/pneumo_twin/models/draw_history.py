@@ -24,7 +24,7 @@ __all__ = ["DrawHistory"]
 class DrawHistory:
     """Received cumulative-mass history of one unit (model time of the distribution node)."""
 
-    def __init__(self, name, liveness):
+    def __init__(self, name: str, liveness) -> None:
         self.name = name
         self.times = deque()
         self.masses = deque()
@@ -38,7 +38,7 @@ class DrawHistory:
         """None before the draw publisher is seen, True while alive, False once gone."""
         return self.liveness.alive
 
-    def add(self, times, masses):
+    def add(self, times, masses) -> None:
         for t, m in zip(times, masses):
             if self.times and t <= self.times[-1]:
                 continue
@@ -53,7 +53,7 @@ class DrawHistory:
             self.times.append(t)
             self.masses.append(m)
 
-    def trim(self, before):
+    def trim(self, before: float) -> None:
         """Forget the samples before ``before`` [s] but the last one of them."""
         while len(self.times) > 2 and self.times[1] < before:
             self.times.popleft()
@@ -63,7 +63,7 @@ class DrawHistory:
     def last(self):
         return (self.times[-1], self.masses[-1]) if self.times else (None, 0.0)
 
-    def target(self, grid, extrapolation_limit):
+    def target(self, grid: np.ndarray, extrapolation_limit: float) -> np.ndarray:
         """Cumulative mass to have delivered at the times ``grid`` [kg]."""
         if not self.times:
             return np.zeros(len(grid))

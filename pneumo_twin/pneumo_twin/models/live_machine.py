@@ -31,9 +31,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS
+from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
 from pneumo_twin.models.coupling import DEFAULT_COUPLING_INTERVAL
 from pneumo_twin.models.machine import MachineCoSimulation
+from pneumo_twin.models.parameters import Machine, Plant
+from pneumo_twin.models.supply_network import SupplyBlock
 from pneumo_twin.models.work_cycle import WorkCycleController
 
 __all__ = ["StampedCommands", "UnitOutput", "LiveMachine", "CONTROLLERS"]
@@ -67,7 +69,7 @@ class StampedCommands:
         self._markers = []        # end-marker times [s]
         self._sequence = 0
 
-    def push(self, time, command, cycle_index):
+    def push(self, time: float, command: float, cycle_index: int) -> None:
         """Queue ``command`` (1 EXTEND, 0 RETRACT) from ``time`` [s] on."""
         command = 1.0 if command > 0.0 else 0.0
         current = self.command(time)
@@ -83,33 +85,33 @@ class StampedCommands:
         # a command replaces those queued after it (a controller's newer decision wins)
         del self._times[index + 1:], self._commands[index + 1:]
 
-    def command(self, time):
+    def command(self, time: float) -> float:
         """Command u in force at ``time`` [-] (0 before the first command)."""
         index = bisect.bisect_right(self._times, time)
         return self._commands[index - 1] if index else 0.0
 
-    def next_switch_time(self, time):
+    def next_switch_time(self, time: float) -> float:
         """First queued switch after ``time`` [s] (inf if none)."""
         index = bisect.bisect_right(self._times, time)
         return self._times[index] if index < len(self._times) else math.inf
 
-    def on_event(self, kind, time):
+    def on_event(self, kind: str, time: float) -> None:
         """End-stop events do not change an external controller's commands."""
 
-    def rewind(self, time):
+    def rewind(self, time: float) -> None:
         """Nothing to forget: the command is a function of the queue."""
 
-    def next_end_marker(self):
+    def next_end_marker(self) -> float:
         """The earliest queued end-marker time [s] (inf if none)."""
         return min(self._markers, default=math.inf)
 
-    def take_end_markers(self, until):
+    def take_end_markers(self, until: float) -> list[float]:
         """The end-marker times <= ``until`` [s], removed from the queue."""
         due = [t for t in self._markers if t <= until]
         self._markers = [t for t in self._markers if t > until]
         return due
 
-    def forget_before(self, time):
+    def forget_before(self, time: float) -> None:
         """Drop the switches before the one in force at ``time`` (bounded memory)."""
         index = bisect.bisect_right(self._times, time)
         if index > 1:
@@ -167,9 +169,10 @@ class LiveMachine:
         ``grid_spacing``, ``supply_model``, ``units``, ``relative_tolerance``, ...).
     """
 
-    def __init__(self, plant, machine, *, controller="work_cycle", start_time=0.0,
-                 sample_period=DEFAULT_COUPLING_INTERVAL, block=None, ideal_block=0.01,
-                 cycles=None, **options):
+    def __init__(self, plant: Plant, machine: Machine | str, *, controller: str = "work_cycle",
+                 start_time: float = 0.0, sample_period: float = DEFAULT_COUPLING_INTERVAL,
+                 block: float | None = None, ideal_block: float = 0.01,
+                 cycles: int | None = None, **options) -> None:
         if controller not in CONTROLLERS:
             raise DomainError("controller", controller, "one of " + ", ".join(CONTROLLERS))
         if isinstance(machine, str):
@@ -204,16 +207,16 @@ class LiveMachine:
     # -- the clock ------------------------------------------------------------------------
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Model time reached [s]."""
         return self.simulation.time
 
     @property
-    def block(self):
+    def block(self) -> float:
         """Coupling block [s]."""
         return self.simulation.coupling_interval
 
-    def advance_to(self, time):
+    def advance_to(self, time: float) -> int:
         """Advance by whole blocks as far as ``time`` [s]; return the blocks run.
 
         An end marker (the end of the played cycles, or an external controller's) closes the
@@ -264,7 +267,7 @@ class LiveMachine:
 
     # -- inputs ---------------------------------------------------------------------------
 
-    def push_command(self, index, time, command, cycle_index):
+    def push_command(self, index: int, time: float, command: float, cycle_index: int) -> None:
         """Queue an external controller's command for unit ``index`` (``stamped`` only); a
         command stamped before the model time takes effect at the next block."""
         if self.controller_kind != "stamped":
@@ -293,31 +296,31 @@ class LiveMachine:
                 output.events.append(event)
         output.records.extend(records)
 
-    def take(self, index):
+    def take(self, index: int) -> UnitOutput:
         """The ``UnitOutput`` of unit ``index`` since the last call (then empty again)."""
         output = self.outputs[index]
         self.outputs[index] = UnitOutput()
         return output
 
-    def open_cycle_index(self, index):
+    def open_cycle_index(self, index: int) -> int:
         """Index of the cycle unit ``index`` is in (0 before its first forward switch)."""
         tracker = self.simulation.trackers[index]
         return tracker.cycle_index + (1 if tracker.open else 0)
 
-    def model(self, index):
+    def model(self, index: int) -> ActuationUnitModel:
         """The ``ActuationUnitModel`` of unit ``index``."""
         return self.simulation.models[index]
 
-    def valve_command(self, index):
+    def valve_command(self, index: int) -> float:
         """Valve command u in force for unit ``index`` [-]."""
         return float(self.simulation.models[index]._inputs[0])
 
-    def supply_state(self):
+    def supply_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Per unit ``(valve-inlet pressure [Pa abs], temperature [K])`` of the coupling at the
         model time (the network's at the end of the last block, or the held filtered one)."""
         return self.simulation.supply_pressure, self.simulation._temperature
 
-    def mass_balance_error(self):
+    def mass_balance_error(self) -> float:
         """Machine mass balance since the start [kg] (0 to round-off; see
         ``MachineResult.mass_balance_error``)."""
         simulation = self.simulation
@@ -330,6 +333,6 @@ class LiveMachine:
         return float(block.regulator_inflow_mass - block.regulator_relief_mass - exhausted
                      - (block.stored_mass - simulation._initial_supply_stored) - stored)
 
-    def last_supply_block(self):
+    def last_supply_block(self) -> SupplyBlock | None:
         """The supply's ``SupplyBlock`` of the last block (None before the first)."""
         return self.simulation._last_supply_block

@@ -32,14 +32,14 @@ class TickStats:
         Ticks kept for the percentiles.
     """
 
-    def __init__(self, period, lag_limit, history=6000):
+    def __init__(self, period: float, lag_limit: float, history: int = 6000) -> None:
         self.period = float(period)
         self.lag_limit = float(lag_limit)
         self.lags = deque(maxlen=history)
         self.delays = deque(maxlen=history)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget everything (the start-up is not the loop keeping up)."""
         self.ticks = 0
         self.overruns = 0
@@ -51,7 +51,7 @@ class TickStats:
         self.lags.clear()
         self.delays.clear()
 
-    def record(self, start, lag):
+    def record(self, start: float, lag: float) -> bool:
         """One tick that started at clock time ``start`` [s] and ended ``lag`` [s] behind;
         return True when it is an overrun."""
         delay = 0.0 if self._last_start is None else start - self._last_start - self.period
@@ -68,12 +68,12 @@ class TickStats:
             self.last_overrun = start
         return overrun
 
-    def percentile(self, which, q):
+    def percentile(self, which: str, q: float) -> float:
         """``q``-th percentile of ``"lag"`` or ``"delay"`` [s] (NaN before any tick)."""
         values = self.lags if which == "lag" else self.delays
         return float(np.percentile(np.fromiter(values, float), q)) if values else math.nan
 
-    def summary(self):
+    def summary(self) -> dict:
         """The figures for the diagnostics: ticks, overruns, lags and delays [s]."""
         return {"ticks": self.ticks, "overruns": self.overruns, "lag": self.last_lag,
                 "max_lag": self.max_lag, "max_tick_delay": self.max_delay,

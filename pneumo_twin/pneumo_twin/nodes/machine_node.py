@@ -256,7 +256,8 @@ class MachineNode(Node):
     """A machine composed in one process (see the module docstring): the distribution node,
     the timer and the parameters; ``units`` and ``controller`` are its other nodes."""
 
-    def __init__(self, node_name="machine_node", *, context=None, parameter_overrides=None):
+    def __init__(self, node_name: str = "machine_node", *, context=None,
+                 parameter_overrides=None) -> None:
         super().__init__(node_name, context=context,
                          parameter_overrides=parameter_overrides or [])
         values = declare_params(self, PARAMS)
@@ -406,7 +407,7 @@ class MachineNode(Node):
 
     _last_warned = -math.inf
 
-    def realtime_status(self):
+    def realtime_status(self) -> tuple[str, str, dict]:
         """``(level, message, values)`` of the machine's real-time figures."""
         stats = self.stats
         now = self.clock.now() or 0.0
@@ -466,7 +467,7 @@ class MachineNode(Node):
             values["mass_balance_error"] = self.live.mass_balance_error()
         return level, message, values
 
-    def finish(self, timeout=1.0):
+    def finish(self, timeout: float = 1.0) -> None:
         """The machine's last messages: every unit's last cumulative mass and state, the last
         DistributionState, then every node's diagnostics (their published counts final); wait
         up to ``timeout`` [s] in all for their delivery (0: no wait)."""
@@ -480,13 +481,14 @@ class MachineNode(Node):
             wait_for_delivery(self.nodes, timeout)
 
 
-def build_machine(node_name="machine_node", *, context=None, parameter_overrides=None):
+def build_machine(node_name: str = "machine_node", *, context=None,
+                  parameter_overrides=None) -> list[Node]:
     """The nodes of one machine process (the ``MachineNode`` first)."""
     return MachineNode(node_name, context=context,
                        parameter_overrides=parameter_overrides).nodes
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     """Entry point of ``machine_node``."""
     return node_main("machine_node", "Real-time twin of one machine of the plant YAML: its "
                      "actuation units, their air distribution and (without a real controller) "
