@@ -105,18 +105,22 @@ def _machine_values(runner, machine):
                                           {}).get("values", {})
 
 
-def composed_trial(count, directory, supply_model="extended", window=WINDOW):
-    """Run ``count`` units in the composed layout (machines of ``MACHINE_UNITS``); return
-    the figures of the trial (a dict)."""
+def composed_trial(count, directory, supply_model="extended", window=WINDOW, record=True):
+    """Run ``count`` units in the composed layout (machines of ``MACHINE_UNITS``), recorded
+    (``record``); return the figures of the trial (a dict)."""
     from pneumo_twin.config import load_plant
+    from pneumo_twin.plant.report import published_totals
     from pneumo_twin.plant.runner import PlantRunner
+    from pneumo_twin.plant.supervision import child_cpu_seconds
 
     path = scaled_plant_file(count, directory, supply_model, machine_units=MACHINE_UNITS)
     plant = load_plant(path)
     names = [m.name for m in plant.machines]
     runner = PlantRunner(plant, str(path), processes=True, print_table=False,
                          log_dir=Path(directory) / f"logs_c{count}_{supply_model}",
-                         layout="composed")
+                         layout="composed",
+                         record_dir=(Path(directory) / f"bag_c{count}_{supply_model}"
+                                     if record else None))
     result = {"units": count, "machines": len(names), "layout": "composed",
               "supply_model": supply_model}
     started = time.monotonic()
@@ -132,14 +136,23 @@ def composed_trial(count, directory, supply_model="extended", window=WINDOW):
                 return result
             runner.executor.spin_once(timeout_sec=0.05)
         result["start_s"] = time.monotonic() - started
+        recorder = runner.recording.process.pid if record else None
         before = {m: dict(_machine_values(runner, m)) for m in names}
+        recorder_cpu = child_cpu_seconds(recorder) if record else None
         t0 = time.monotonic()
         runner.spin_for(window + 1.1)        # diagnostics come once a second
         after = {m: dict(_machine_values(runner, m)) for m in names}
         span = time.monotonic() - t0
+        if record:
+            result["recorder_cpu"] = (child_cpu_seconds(recorder) - recorder_cpu) / span
         rss = [_rss_mb(child.pid) for spec, child in runner.children if spec.kind == "machine"]
     finally:
         runner.stop()
+    if record:
+        bag = runner.recording.summary(published_totals(runner.monitor))
+        result.update(recorded_messages=bag["message_count"], bag_closed=bag["closed"],
+                      not_recorded=sum(c["published"] - c["recorded"]
+                                       for c in bag["not_recorded"].values()))
     final = {m: _machine_values(runner, m) for m in names}
     p99 = [float(final[m].get("lag_p99", "nan")) for m in names]
     delays = [float(final[m].get("tick_delay_p99", "nan")) for m in names]
