@@ -336,14 +336,16 @@ def run(format="table"):
           + ", ".join(f"{k} {_pct(v)}" for k, v in b.items())
           + f"; RSS per unit {result['rss_per_unit_mb'] or float('nan'):.1f} MB")
     print(f"{'layout':<9} {'supply':<8} {'N':>4} {'start s':>8} {'lag p99':>8} "
-          f"{'delay p99':>9} {'max lag':>8} {'behind s':>8} {'CPU/unit':>8} {'real time':>9}")
+          f"{'delay p99':>9} {'max lag':>8} {'behind s':>8} {'CPU/unit':>8} {'real time':>9} "
+          f"{'bag msgs':>8} {'lost':>5}")
     nan = float("nan")
     for t in composed_ext + composed_ideal:
         print(f"{'composed':<9} {t['supply_model']:<8} {t['units']:>4} "
               f"{t.get('start_s', nan):>8.1f} {t.get('lag_p99_ms', nan):>8.2f} "
               f"{t.get('tick_delay_p99_ms', nan):>9.2f} {t.get('max_lag_ms', nan):>8.1f} "
               f"{t.get('behind_s', nan):>8.2f} {_pct(t.get('cpu_per_unit')):>8} "
-              f"{str(t.get('real_time')):>9}{'  ' + t['error'] if 'error' in t else ''}")
+              f"{str(t.get('real_time')):>9} {t.get('recorded_messages') or 0:>8} "
+              f"{t.get('not_recorded', '-'):>5}{'  ' + t['error'] if 'error' in t else ''}")
     print(f"{'mode':<12} {'N':>3} {'start s':>8} {'lag p99':>8} {'delay p99':>9} "
           f"{'max lag':>8} {'overruns':>8} {'CPU total':>9} {'real time':>9}")
     for t in [extended] + one + proc:
