@@ -36,7 +36,6 @@ import math
 import time
 
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 
 from pneumo_msgs.msg import ActuatorState, CycleReport, SupplyDraw, SupplyPressure, ValveCommand
 from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
@@ -50,8 +49,8 @@ from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, draw_message, phase_of,
                                              report_message, state_message)
-from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
-                                      ModelClock, Param, PublisherLiveness, declare_params,
+from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, PLANT_PARAMS,
+                                      Param, PublisherLiveness, TwinNode, declare_params,
                                       load_plant_selection, node_main, range_check_callback)
 
 __all__ = ["ActuatorNode", "PARAMS", "main"]
@@ -92,7 +91,7 @@ _COMMAND = SAMPLE_COLUMNS.index("valve_command")
 _TIME = SAMPLE_COLUMNS.index("time")
 
 
-class ActuatorNode(Node):
+class ActuatorNode(TwinNode):
     """One actuation unit in real time (see the module docstring).
 
     Raises

@@ -2,6 +2,7 @@
 
 Offers:
 
+- ``TwinNode``: the base class of every node of the twin (``DRAIN_ON_STOP``, ``finish``).
 - ``Param``: one ROS parameter (name, default, description with unit and range, read-only),
   declared with a ``ParameterDescriptor`` by ``declare_params``; ``params_help`` renders a
   table of them for ``--help``.
@@ -39,9 +40,11 @@ import threading
 import time
 from dataclasses import dataclass
 
+from rclpy.node import Node
 from rclpy.publisher import Publisher
 
-__all__ = ["Param", "PLANT_PARAMS", "declare_params", "params_help", "load_plant_selection",
+__all__ = ["TwinNode", "Param", "PLANT_PARAMS", "declare_params", "params_help",
+           "load_plant_selection",
            "range_check_callback", "Diagnostics", "ModelClock", "NodeStartError", "node_main",
            "split_ros_args", "PlantSelection", "make_executor", "EXECUTOR_ENV",
            "CountingPublisher", "published_counts", "PUBLISHED_PREFIX", "wait_for_recorder",
@@ -50,6 +53,21 @@ __all__ = ["Param", "PLANT_PARAMS", "declare_params", "params_help", "load_plant
 
 class NodeStartError(ValueError):
     """A node cannot start: bad parameters or configuration (one line, no traceback)."""
+
+
+class TwinNode(Node):
+    """Base class of the twin's nodes: what ``node_main`` does with a node when it stops.
+
+    After SIGINT/SIGTERM the executor goes on taking messages for ``DRAIN_ON_STOP`` seconds
+    (the peers' last messages), then ``finish(timeout)`` publishes the node's last messages and
+    waits up to ``timeout`` [s] for their delivery, then the node is destroyed.
+    """
+
+    DRAIN_ON_STOP = 0.0
+    """[s] of messages still taken after SIGINT/SIGTERM."""
+
+    def finish(self, timeout: float = 1.0) -> None:
+        """Publish the node's last messages (none by default)."""
 
 
 @dataclass(frozen=True)
@@ -570,7 +588,7 @@ def node_main(prog, description, params, factory, argv=None):
     params : sequence of Param
         Shown by ``--help``.
     factory : callable
-        ``factory() -> Node``, or a list of nodes composed in this process (a machine's
+        ``factory() -> TwinNode``, or a list of them composed in this process (a machine's
         nodes, as a ROS 2 component container holds them), called after ``rclpy.init``;
         raises ``NodeStartError``, ``ConfigError`` or ``DomainError`` for a node that cannot
         start.
@@ -641,14 +659,13 @@ def node_main(prog, description, params, factory, argv=None):
                 executor.spin_once(timeout_sec=0.1)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
-        drain = max(float(getattr(node, "DRAIN_ON_STOP", 0.0)) for node in nodes)
+        drain = max(node.DRAIN_ON_STOP for node in nodes)
         end = time.monotonic() + drain
         while time.monotonic() < end and rclpy.ok():
             executor.spin_once(timeout_sec=0.02)
         for node in nodes:
-            finish = getattr(node, "finish", None)
-            if finish is not None and rclpy.ok():
-                finish()
+            if rclpy.ok():
+                node.finish()
         for node in nodes:
             executor.remove_node(node)
         executor.shutdown(timeout_sec=1.0)

@@ -29,15 +29,15 @@ import math
 from collections import deque
 
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 
 from pneumo_msgs.msg import (CompressorState, CycleReport, MachineEnergy, PlantEnergy,
                              SupplyDraw)
 from pneumo_twin.models.measured import specific_power_curve
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, Param,
-                                      PublisherLiveness, declare_params, load_plant_selection,
-                                      node_main, range_check_callback, wait_for_delivery)
+                                      PublisherLiveness, TwinNode, declare_params,
+                                      load_plant_selection, node_main, range_check_callback,
+                                      wait_for_delivery)
 from pneumo_twin.physics.compressor import inlet_density
 from pneumo_twin.physics.energy import JOULES_PER_KWH
 
@@ -72,7 +72,7 @@ class _Unit:
         return self.liveness.alive
 
 
-class CompressorNode(Node):
+class CompressorNode(TwinNode):
     """Plant energy at the compressor (see the module docstring)."""
 
     DRAIN_ON_STOP = 0.3

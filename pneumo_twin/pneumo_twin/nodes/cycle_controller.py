@@ -21,12 +21,11 @@ Offers: CycleController, PARAMS, main.
 
 from __future__ import annotations
 
-from rclpy.node import Node
 
 from pneumo_msgs.msg import ActuatorState, ValveCommand
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
-                                      ModelClock, NodeStartError, Param, declare_params,
+from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, NodeStartError,
+                                      PLANT_PARAMS, Param, TwinNode, declare_params,
                                       load_plant_selection, node_main, range_check_callback)
 
 __all__ = ["CycleController", "PARAMS", "main"]
@@ -60,7 +59,7 @@ class _Unit:
         self.state_seen = False
 
 
-class CycleController(Node):
+class CycleController(TwinNode):
     """Plays the configured work cycles of one machine (see the module docstring)."""
 
     def __init__(self, node_name="cycle_controller", **kwargs):

@@ -33,7 +33,6 @@ import math
 
 import numpy as np
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 
 from pneumo_msgs.msg import DistributionState, SupplyDraw, SupplyPressure
 from pneumo_twin.errors import DomainError
@@ -44,8 +43,8 @@ from pneumo_twin.models.supply_network import build_supply
 from pneumo_twin.physics.constants import (ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
-                                      ModelClock, NodeStartError, Param, PublisherLiveness,
+from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, NodeStartError,
+                                      PLANT_PARAMS, Param, PublisherLiveness, TwinNode,
                                       declare_params, load_plant_selection, node_main,
                                       range_check_callback)
 
@@ -84,7 +83,7 @@ def choked_mass_flow(sonic_conductance, upstream_pressure, upstream_temperature)
             * math.sqrt(ISO6358_REFERENCE_TEMPERATURE / upstream_temperature))
 
 
-class DistributionNode(Node):
+class DistributionNode(TwinNode):
     """A machine's supply in real time (see the module docstring)."""
 
     DRAIN_ON_STOP = 0.3

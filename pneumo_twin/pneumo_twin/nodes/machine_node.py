@@ -1,4 +1,4 @@
-"""The ``machine_node``: one machine of the plant YAML composed in one process, stepped by one timer.
+"""The ``machine_node``: a machine of the plant YAML composed in one process, stepped by one timer.
 
 As a ROS 2 component container holds several nodes, the process holds one rclpy node per
 actuation unit (``<machine>_<unit>_actuator``: its state, supply draw, cycle report and
@@ -41,8 +41,6 @@ from __future__ import annotations
 import math
 import time
 
-from rclpy.node import Node
-
 from pneumo_msgs.msg import ActuatorState, CycleReport, DistributionState, SupplyDraw, ValveCommand
 from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models.coupling import COUPLINGS, DEFAULT_COUPLING, DEFAULT_GRID_SPACING
@@ -52,8 +50,8 @@ from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
-                                      ModelClock, NodeStartError, Param, declare_params,
+from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, NodeStartError,
+                                      PLANT_PARAMS, Param, TwinNode, declare_params,
                                       load_plant_selection, node_main, range_check_callback,
                                       wait_for_delivery)
 from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, draw_message, phase_of,
@@ -108,7 +106,7 @@ _LIGHT = {"start_parameter_services": False, "enable_rosout": False}
 machine's distribution node holds the parameters and logs), fewer entities in the wait set."""
 
 
-class UnitNode(Node):
+class UnitNode(TwinNode):
     """One actuation unit of a machine process: its topics and diagnostics.
 
     The unit's model is the ``index``-th model of the machine's ``LiveMachine``; the node only
@@ -218,7 +216,7 @@ class UnitNode(Node):
 
 
 
-class ControllerNode(Node):
+class ControllerNode(TwinNode):
     """The controller stand-in's topics: the valve commands played in the machine process."""
 
     def __init__(self, machine_node, *, context=None):
@@ -252,7 +250,7 @@ class ControllerNode(Node):
 
 
 
-class MachineNode(Node):
+class MachineNode(TwinNode):
     """A machine composed in one process (see the module docstring): the distribution node,
     the timer and the parameters; ``units`` and ``controller`` are its other nodes."""
 
@@ -482,7 +480,7 @@ class MachineNode(Node):
 
 
 def build_machine(node_name: str = "machine_node", *, context=None,
-                  parameter_overrides=None) -> list[Node]:
+                  parameter_overrides=None) -> list[TwinNode]:
     """The nodes of one machine process (the ``MachineNode`` first)."""
     return MachineNode(node_name, context=context,
                        parameter_overrides=parameter_overrides).nodes

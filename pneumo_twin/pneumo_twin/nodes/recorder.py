@@ -42,104 +42,86 @@ compression : str
 fsync : bool
     fsync after every flushed chunk.
 
-Offers: Recorder, main.
+Offers: Recorder, PARAMS, main.
 """
 
 from __future__ import annotations
 
-import argparse
 import re
 import sys
 import time
 
-import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from pneumo_twin.bag.metadata import qos_dict_from_profile
 from pneumo_twin.bag.msgdef import MessageDefinitionError, header_stamp_ns, import_message_type
 from pneumo_twin.bag.writer import BagWriter
+from pneumo_twin.nodes.common import NodeStartError, Param, TwinNode, declare_params, node_main
+from pneumo_twin.nodes.interface import DIAGNOSTICS_TOPIC
 
-__all__ = ["Recorder", "main"]
+__all__ = ["Recorder", "PARAMS", "main"]
 
 RECORDED_PACKAGE = "pneumo_msgs"
-DIAGNOSTICS_TOPIC = "/diagnostics"
 DEFAULT_QUEUE_DEPTH = 10000
 """Keep-last depth of each subscription [messages]: at 30,000 msg/s it holds 0.33 s, enough
 for the drain timer to be late on a busy two-core machine (measured stalls up to 0.18 s)."""
 
 
-def _descriptor(description, *, floats=None, integers=None):
-    descriptor = ParameterDescriptor(description=description, read_only=True)
-    if floats is not None:
-        descriptor.floating_point_range = [FloatingPointRange(from_value=floats[0],
-                                                              to_value=floats[1], step=0.0)]
-    if integers is not None:
-        descriptor.integer_range = [IntegerRange(from_value=integers[0], to_value=integers[1],
-                                                 step=1)]
-    return descriptor
+PARAMS = (
+    Param("output", "", "bag directory to create [path]; empty: pneumo_bag_<local date-time>"),
+    Param("topics", [""], "extra topics to record, any type (string array)"),
+    Param("include_regex", "", "record topics whose name matches this Python regex "
+                               "(re.search); empty: none"),
+    Param("max_file_size_bytes", 0, "split the bag into a new file at this size [B], "
+                                    "0 = never", integers=(0, 2**62)),
+    Param("max_file_duration_s", 0.0, "split the bag at this span of receive time [s], "
+                                      "0 = never", floats=(0.0, 1e9)),
+    Param("flush_period_s", 1.0, "longest time a received message stays in memory before "
+                                 "it is written [s]", floats=(0.01, 1.0)),
+    Param("discovery_period_s", 0.5, "period of the graph look-up for new topics [s]",
+          floats=(0.05, 10.0)),
+    Param("drain_period_s", 0.01, "period at which received messages are taken from DDS "
+                                  "and written [s]", floats=(0.001, 0.1)),
+    Param("queue_depth", DEFAULT_QUEUE_DEPTH, "keep-last depth of each subscription "
+                                              "[messages]", integers=(1, 100000)),
+    Param("compression", "zstd", "chunk compression: zstd (falls back to lz4), lz4 or none"),
+    Param("fsync", False, "fsync the file after every flushed chunk"),
+)
 
 
-class Recorder(Node):
+class Recorder(TwinNode):
     """Record pneumo_msgs topics (and others by name or regex) into an MCAP bag directory.
 
     Raises
     ------
-    rclpy.exceptions.ParameterException
-        For a parameter outside its declared range.
-    ValueError
-        For a bad regex or compression name (the message names the parameter).
-    FileExistsError
-        When ``output`` exists and is not an empty directory.
+    NodeStartError
+        For a parameter outside its range, a bad regex or compression name, or an ``output``
+        that exists and is not an empty directory (one line naming it).
     """
 
     def __init__(self, node_name="recorder", **kwargs):
         super().__init__(node_name, **kwargs)
-        default_output = time.strftime("pneumo_bag_%Y_%m_%d-%H_%M_%S")
-        self.declare_parameter("output", default_output, _descriptor(
-            "bag directory to create [path]"))
-        self.declare_parameter("topics", [""], _descriptor(
-            "extra topics to record, any type (string array)"))
-        self.declare_parameter("include_regex", "", _descriptor(
-            "record topics whose name matches this Python regex (re.search); empty: none"))
-        self.declare_parameter("max_file_size_bytes", 0, _descriptor(
-            "split the bag into a new file at this size [B], 0 = never",
-            integers=(0, 2**62)))
-        self.declare_parameter("max_file_duration_s", 0.0, _descriptor(
-            "split the bag at this span of receive time [s], 0 = never", floats=(0.0, 1e9)))
-        self.declare_parameter("flush_period_s", 1.0, _descriptor(
-            "longest time a received message stays in memory before it is written [s]",
-            floats=(0.01, 1.0)))
-        self.declare_parameter("discovery_period_s", 0.5, _descriptor(
-            "period of the graph look-up for new topics [s]", floats=(0.05, 10.0)))
-        self.declare_parameter("drain_period_s", 0.01, _descriptor(
-            "period at which received messages are taken from DDS and written [s]",
-            floats=(0.001, 0.1)))
-        self.declare_parameter("queue_depth", DEFAULT_QUEUE_DEPTH, _descriptor(
-            "keep-last depth of each subscription [messages]", integers=(1, 100000)))
-        self.declare_parameter("compression", "zstd", _descriptor(
-            "chunk compression: zstd (falls back to lz4), lz4 or none"))
-        self.declare_parameter("fsync", False, _descriptor(
-            "fsync the file after every flushed chunk"))
-
-        value = lambda name: self.get_parameter(name).value  # noqa: E731
+        values = declare_params(self, PARAMS)
+        value = values.__getitem__
         self._extra_topics = {self.resolve_topic_name(t) for t in (value("topics") or []) if t}
         pattern = value("include_regex")
         try:
             self._regex = re.compile(pattern) if pattern else None
         except re.error as error:
-            raise ValueError(f"include_regex = {pattern!r}: not a regular expression "
-                             f"({error})") from None
+            raise NodeStartError(f"include_regex = {pattern!r}: not a regular expression "
+                                 f"({error})") from None
         self._depth = int(value("queue_depth"))
         flush_period = float(value("flush_period_s"))
-        self._writer = BagWriter(value("output"), compression=value("compression"),
-                                 flush_period=flush_period,
-                                 max_file_size_bytes=int(value("max_file_size_bytes")),
-                                 max_file_duration_s=float(value("max_file_duration_s")),
-                                 fsync=bool(value("fsync")))
+        output = value("output") or time.strftime("pneumo_bag_%Y_%m_%d-%H_%M_%S")
+        try:
+            self._writer = BagWriter(output, compression=value("compression"),
+                                     flush_period=flush_period,
+                                     max_file_size_bytes=int(value("max_file_size_bytes")),
+                                     max_file_duration_s=float(value("max_file_duration_s")),
+                                     fsync=bool(value("fsync")))
+        except (ValueError, OSError) as error:
+            raise NodeStartError(str(error)) from None
         self._recorded = {}  # topic -> (subscription, callback)
         # The subscriptions live on a tap node that no executor spins: the drain timer takes
         # their messages in batches, so a burst costs one executor wake, not one per message.
@@ -290,34 +272,10 @@ def _rihs(type_hash):
     return f"RIHS{version:02d}_{bytes(value).hex()}"
 
 
-def main(args=None):
-    """Run the recorder until SIGINT/SIGTERM; ROS arguments (``--ros-args -p output:=...``)
-    pass through."""
-    argv = sys.argv if args is None else args
-    parser = argparse.ArgumentParser(
-        prog="recorder", description="Record the pneumo-twin topics into a rosbag2 MCAP bag.",
-        epilog="parameters (--ros-args -p NAME:=VALUE): output, topics, include_regex, "
-               "max_file_size_bytes, max_file_duration_s, flush_period_s, discovery_period_s, "
-               "queue_depth, compression, fsync")
-    from rclpy.utilities import remove_ros_args
-
-    parser.parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node = None
-    try:
-        try:
-            node = Recorder()
-        except (ValueError, OSError, ParameterException) as error:
-            print(f"recorder: error: {error}", file=sys.stderr)
-            return 2
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+def main(argv=None):
+    """Entry point of ``recorder``: run until SIGINT/SIGTERM, then close the bag."""
+    return node_main("recorder", "Record the pneumo-twin topics into a rosbag2 MCAP bag "
+                     "(see docs/interface.md).", PARAMS, Recorder, argv)
 
 
 if __name__ == "__main__":

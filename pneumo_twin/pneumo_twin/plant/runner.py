@@ -265,9 +265,8 @@ class PlantRunner:
                         for timer in node.timers:
                             timer.cancel()
                     for node in nodes:
-                        finish = getattr(node, "finish", None)
-                        if finish is not None and context.ok():
-                            finish(timeout=0.0)
+                        if context.ok():
+                            node.finish(timeout=0.0)
                 if context.ok():
                     self.spin_for(0.2)
         if context.ok():
