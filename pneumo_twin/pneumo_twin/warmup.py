@@ -8,7 +8,9 @@ numba checks a cached function against its own source file only, not against the
 calls in other modules: after an edit of ``physics/valve_flow.py`` alone, the cached unit kernel
 would still run the old flow function. So the warm-up first compares a digest of every source
 file of the kernels' packages with the one stored beside the cache, and clears the cache of
-those packages when it differs (``clear_stale_kernel_cache``).
+those packages when it differs (``clear_stale_kernel_cache``). Both the digest and the clearing
+cover the subpackages too (``physics/pipe_line/``): a kernel split over a package is checked as
+a whole.
 """
 
 import hashlib
@@ -26,8 +28,8 @@ _STAMP = "numba-sources.sha256"
 def _sources_digest(root):
     digest = hashlib.sha256()
     for package in KERNEL_PACKAGES:
-        for path in sorted((root / package).glob("*.py")):
-            digest.update(f"{package}/{path.name}\0".encode())
+        for path in sorted((root / package).rglob("*.py")):
+            digest.update(f"{path.relative_to(root).as_posix()}\0".encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()
 
@@ -53,7 +55,7 @@ def clear_stale_kernel_cache(root=None):
     removed = 0
     for package in KERNEL_PACKAGES:
         for pattern in ("*.nbi", "*.nbc"):
-            for path in (root / package / "__pycache__").glob(pattern):
+            for path in (root / package).rglob(f"__pycache__/{pattern}"):
                 path.unlink(missing_ok=True)
                 removed += 1
     stamp.parent.mkdir(exist_ok=True)

@@ -83,10 +83,13 @@ class NumpyNetwork:
     """
 
     def __init__(self, network):
-        from pneumo_twin.physics import pipe_line as pl
+        from types import SimpleNamespace
+
+        from pneumo_twin.physics.pipe_line import _boundary, _layout, _maccormack
 
         network.build()
-        self.pl = pl
+        self.pl = SimpleNamespace(**vars(_layout), _end_flux=_boundary._end_flux,
+                                  _update_volume=_maccormack._update_volume)
         self.dt = network.time_step
         self.pf, self.pi = network._pf.copy(), network._pi.copy()
         self.cells, self.ef, self.ei = network._cells.copy(), network._ef.copy(), network._ei.copy()

@@ -568,9 +568,9 @@ def extended_code_version():
     if _code_version is None:
         root = Path(__file__).resolve().parents[1]
         digest = hashlib.sha256()
-        files = sorted(p for folder in _CODE_FOLDERS for p in (root / folder).glob("*.py"))
+        files = sorted(p for folder in _CODE_FOLDERS for p in (root / folder).rglob("*.py"))
         for path in files:
-            digest.update(path.name.encode())
+            digest.update(path.relative_to(root).as_posix().encode())
             digest.update(path.read_bytes())
         for item in _SIMULATION_CODE:
             digest.update(inspect.getsource(item).encode())
