@@ -166,11 +166,11 @@ def test_a_step_that_would_break_the_cfl_condition_while_running_is_refused():
     assert f"{largest_stable_time_step(0.01, wave):.4g} s" in str(error.value)
 
 
-def test_a_draw_beyond_the_choked_capacity_is_refused():
-    net = PipeNetwork(2e-5)
+def test_a_draw_beyond_the_choked_capacity_is_limited_by_the_sonic_end_not_refused():
+    net = PipeNetwork(1e-5, design_mach=1.0)      # a sonic end: |u| + a up to 1.83 a
     net.add_pipe("line", 0.2, 0.004, initial_pressure=2e5)
     net.connect_flow("line", "right")
-    with pytest.raises(DomainError) as error:
-        net.advance(10, [0.1])
-    assert error.value.parameter == "flows[0]"
-    assert "choked" in str(error.value)
+    net.advance(10, [0.1])
+    passed = net.flow_mass(0)
+    assert 0.0 < passed < 0.1 * 10 * 1e-5                 # the end passed less than drawn
+    assert passed + net.flow_backlog(0) == pytest.approx(0.1 * 10 * 1e-5, rel=1e-12)

@@ -10,6 +10,9 @@ Offers:
 - ``build_supply``: the one of the two a ``Machine`` asks for (``machine.supply_model``).
 - ``SupplyBlock``: what ``advance`` returns (valve-inlet pressure and temperature sampled over
   the block, cumulative masses for conservation checks).
+- ``supply_pipe_can_choke``, ``choke_substeps``: whether a unit's supply pipe end can choke
+  (its valve passes more than the pipe's sonic end), and the time-step division that keeps
+  such a pipe within the CFL limit.
 - ``grid_convergence_study``, ``GridRun``: the network run at several grid spacings with
   CFL-matched time steps under the same draw history.
 
@@ -43,11 +46,13 @@ from pneumo_twin.models.parameters import Ambient
 from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
 from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
                                            DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
-                                           DEFAULT_TIME_STEP, PipeNetwork)
+                                           DEFAULT_TIME_STEP, PipeNetwork, choked_end_flow,
+                                           largest_stable_time_step, sound_speed)
+from pneumo_twin.physics.valve_flow import mass_flow_iso6358
 
 __all__ = [
     "SupplyBlock", "SupplyNetwork", "IdealSupply", "build_supply", "GridRun",
-    "grid_convergence_study",
+    "grid_convergence_study", "supply_pipe_can_choke", "choke_substeps",
 ]
 
 
@@ -70,9 +75,11 @@ class SupplyBlock:
     regulator_relief_mass : float
         Mass vented by the regulator's relief way since construction [kg].
     unit_outflow_mass : ndarray, shape (n_units,)
-        Mass delivered to each unit since construction [kg].
+        Mass delivered to each unit since construction [kg] (with the choke backlog: what the
+        unit drew).
     stored_mass : float
-        Mass held in the pipes and the vessel at the end of the block [kg].
+        Mass held in the pipes and the vessel at the end of the block, less the choke backlog
+        [kg].
     initial_stored_mass : float
         The same at construction [kg].
     """
@@ -138,6 +145,62 @@ def _draw_matrix(unit_names, unit_mass_flows, steps):
     return draws
 
 
+_CHOKED_WAVE_SPEED = 2.0 * math.sqrt(2.0 / (HEAT_CAPACITY_RATIO + 1.0))
+"""|u| + a of a steady sonic pipe exit over the stagnation sound speed, 2 a* / a_0 [-]."""
+
+
+def supply_pipe_can_choke(unit):
+    """Whether a unit's supply pipe end can choke: its valve's supply way passes, choked, more
+    than the pipe end at the same pressure (``choked_end_flow``); both flows scale with the
+    pressure, compared at 293.15 K.
+
+    Parameters
+    ----------
+    unit : pneumo_twin.models.parameters.ActuationUnit
+        A unit with a ``supply_pipe``.
+
+    Returns
+    -------
+    bool
+    """
+    temperature = 293.15
+    valve = mass_flow_iso6358(1.0e5, 0.0, temperature, unit.directional_valve.sonic_conductance,
+                              unit.directional_valve.critical_pressure_ratio)
+    return bool(valve > choked_end_flow(1.0e5, temperature, unit.supply_pipe.inner_diameter))
+
+
+def choke_substeps(machine, grid_spacing, time_step, temperature, cfl_max=DEFAULT_CFL_MAX):
+    """Whole sub-steps per ``time_step`` that keep a choked supply pipe within the CFL limit.
+
+    A sonic pipe exit reaches ``|u| + a = 2 a* = 1.83 a_0``, more than the flow a pipe that
+    does not choke carries; where a supply pipe can choke (``supply_pipe_can_choke``) the step
+    is divided so that ``1.02 * 1.83 a(T) dt / dx <= cfl_max``.
+
+    Parameters
+    ----------
+    machine : pneumo_twin.models.parameters.Machine
+    grid_spacing : float
+        Cell width [m].
+    time_step : float
+        Requested step [s].
+    temperature : float
+        Highest stagnation temperature of the supply [K].
+    cfl_max : float
+        Largest Courant number [-].
+
+    Returns
+    -------
+    int
+        >= 1 (1 when no supply pipe can choke, or the step is small enough).
+    """
+    if not any(unit.supply_pipe is not None and supply_pipe_can_choke(unit)
+               for unit in machine.units):
+        return 1
+    largest = largest_stable_time_step(
+        grid_spacing, 1.02 * _CHOKED_WAVE_SPEED * sound_speed(temperature), cfl_max)
+    return max(1, math.ceil(time_step / largest * (1.0 - 1e-12)))
+
+
 class SupplyNetwork:
     """The Section 4.2 supply network of one machine (extended model).
 
@@ -155,7 +218,8 @@ class SupplyNetwork:
         Cell width of every pipe [m] (the paper: 10 mm).
     time_step : float
         Time step [s] (the paper: 2e-5 s); refused with a ``DomainError`` naming the pipe when
-        it breaks the CFL condition.
+        it breaks the CFL condition. Divided into ``choke_substeps`` whole steps when a supply
+        pipe can choke (``time_step`` then holds the step taken).
     pipe_heat_exchange : pneumo_twin.models.parameters.HeatExchange, optional
         Wall heat exchange of the pipes; default ``machine.supply_pipe_heat_exchange``.
     friction : {"blasius", "haaland", "none"}, optional
@@ -196,6 +260,9 @@ class SupplyNetwork:
         self.unit_names = tuple(unit.name for unit in machine.units)
         self._units = tuple(machine.units)
         self.distribution_pressure = float(distribution_pressure)
+        substeps = choke_substeps(machine, grid_spacing, time_step, max(t_amb, t_dist),
+                                  cfl_max)
+        time_step = time_step / substeps
         net = PipeNetwork(time_step, cfl_max=cfl_max, design_mach=design_mach,
                           artificial_viscosity=artificial_viscosity)
         pipe_options = dict(grid_spacing=grid_spacing, friction=friction,
@@ -298,8 +365,9 @@ class SupplyNetwork:
         ------
         DomainError
             Bad arguments; a step breaking the CFL condition (naming the pipe, its wave speed
-            and the largest stable step); a draw above the choked capacity of a supply pipe.
-            The network is left at the last completed step.
+            and the largest stable step). The network is left at the last completed step. A
+            draw above the choked capacity of a supply pipe is limited by it
+            (``choke_backlog``).
         """
         steps = _step_count(duration, self.time_step)
         draws = _draw_matrix(self.unit_names, unit_mass_flows, steps)
@@ -308,15 +376,26 @@ class SupplyNetwork:
         return self._block(samples.time, samples.pressure[:n_units],
                            samples.temperature[:n_units])
 
+    def choke_backlog(self):
+        """Per unit, the mass it drew that its choked supply pipe has not passed yet [kg].
+
+        When a supply pipe's end chokes (its face sonic), it passes its choked flow only; the
+        rest of the draw is passed in the following steps (``PipeNetwork.flow_backlog``).
+        Counted as delivered to the unit and as mass missing from the network, so that the
+        balances hold while it is carried.
+        """
+        return np.array([self.network.flow_backlog(j) for j in range(len(self.unit_names))])
+
     def _block(self, time, pressure, temperature):
         supplied, relieved = self.network.regulator_masses("inlet_pipe", "left")
+        backlog = self.choke_backlog()
         return SupplyBlock(
             unit_names=self.unit_names, time=time, valve_inlet_pressure=pressure,
             valve_inlet_temperature=temperature, regulator_inflow_mass=supplied,
             regulator_relief_mass=relieved,
             unit_outflow_mass=np.array([self.network.flow_mass(j)
-                                        for j in range(len(self.unit_names))]),
-            stored_mass=self.network.stored_mass(),
+                                        for j in range(len(self.unit_names))]) + backlog,
+            stored_mass=self.network.stored_mass() - float(backlog.sum()),
             initial_stored_mass=self.initial_stored_mass)
 
 

@@ -16,6 +16,7 @@ are absolute [Pa].
 
 from numba import njit
 
+from pneumo_twin.physics.pipe_line.correlations import CHOKED_END_FLOW_FACTOR
 from pneumo_twin.physics.valve_flow import (LAMINAR_RATIO_GAP, _mass_flow, _signed_mass_flow,
                                             check_valve_way)
 
@@ -62,13 +63,22 @@ def _line_coupled_supply_flow(wave_pressure, impedance, supply_temperature, pipe
                               pipe_temperature, conductance, critical_ratio, subsonic_index,
                               laminar_ratio_gap):
     """(q, T, p_s) of the supply way with p_s = p_w - Z q: the root of q - f(p_w - Z q) by the
-    Illinois method, bracketed by 0 and f(p_w) (f increases with p_s, so the root is unique)."""
+    Illinois method, bracketed by 0 and f(p_w) (f increases with p_s, so the root is unique);
+    q limited to the choked flow of the pipe end, ``CHOKED_END_FLOW_FACTOR p_w / Z``."""
     floor = _MIN_SUPPLY_FRACTION * wave_pressure
     flow_at_wave, temperature = _signed_mass_flow(
         wave_pressure, supply_temperature, pipe_pressure, pipe_temperature, conductance,
         critical_ratio, subsonic_index, 0.0, laminar_ratio_gap)
     if impedance <= 0.0 or flow_at_wave == 0.0:
         return flow_at_wave, temperature, wave_pressure
+    choked = CHOKED_END_FLOW_FACTOR * wave_pressure / impedance
+    if flow_at_wave > choked:
+        at_choked, temperature = _signed_mass_flow(
+            wave_pressure - impedance * choked, supply_temperature, pipe_pressure,
+            pipe_temperature, conductance, critical_ratio, subsonic_index, 0.0,
+            laminar_ratio_gap)
+        if at_choked >= choked:       # the root lies beyond: the pipe end chokes
+            return choked, temperature, wave_pressure - impedance * choked
     low, high = 0.0, flow_at_wave
     residual_low = -flow_at_wave                      # q = 0: p_s = p_w
     supply = max(wave_pressure - impedance * high, floor)
@@ -128,6 +138,14 @@ def line_coupled_supply_flow(wave_pressure, impedance, supply_temperature, pipe_
         T_s for an inflow, the pipe's temperature for a back-flow [K].
     supply_pressure : float
         p_s = p_w - Z q at the valve inlet, absolute [Pa].
+
+    Notes
+    -----
+    A pipe end cannot pass more than its choked flow: the simple wave from p_w turns sonic at
+    the end face at ``q* = gamma (2 / (gamma + 1))^((gamma + 1) / (gamma - 1)) p_w / Z``
+    (``rho* a* A``, :func:`~pneumo_twin.physics.pipe_line.choked_end_flow`). When the way
+    could pass more at ``p_s = p_w - Z q*``, the pipe end chokes and ``q = q*``: what the
+    network's pipe end then passes too.
     """
     check_valve_way("directional_valve", sonic_conductance, critical_pressure_ratio,
                     subsonic_index)

@@ -68,7 +68,10 @@ of an inflow comes from its source (Benson 1982):
 
 - closed end: u_f = 0 (reflection);
 - prescribed mass flow q (positive out of the pipe, e.g. the draw of an actuation unit):
-  ``rho_f u_f A = q``; refused (``DomainError``) beyond the choked capacity of the end;
+  ``rho_f u_f A = q``; beyond the choked capacity of the end (the root lies past sonic
+  outflow) the face is sonic and passes that capacity ``rho* a* A``, and the rest of the
+  prescribed mass is carried over as a backlog, demanded on top in the next steps (so the
+  prescribed mass is passed in the end, and mass is conserved with the backlog counted);
 - direct connection to a volume or reservoir (p_v, T_v): outflow at the face pressure p_v
   (sonic if the pipe end chokes); inflow isentropic from the stagnation state (p_v, T_v);
 - ISO 6358 valve way(s) between the end and a volume or reservoir (paper Eq. 10-11): the face
@@ -109,7 +112,8 @@ conditions), ``_maccormack`` (the compiled scheme and stepping loop), ``network`
 (``PipeNetwork``, ``NetworkSamples``). Everything public is re-exported here.
 """
 
-from pneumo_twin.physics.pipe_line.correlations import (DEFAULT_CFL_MAX, air_dynamic_viscosity,
+from pneumo_twin.physics.pipe_line.correlations import (CHOKED_END_FLOW_FACTOR, DEFAULT_CFL_MAX,
+                                                        air_dynamic_viscosity, choked_end_flow,
                                                         darcy_friction_factor,
                                                         largest_stable_time_step, sound_speed)
 from pneumo_twin.physics.pipe_line.network import (DEFAULT_ARTIFICIAL_VISCOSITY,
@@ -123,4 +127,5 @@ __all__ = [
     "DEFAULT_TIME_STEP", "DEFAULT_CFL_MAX", "DEFAULT_DESIGN_MACH",
     "DEFAULT_ARTIFICIAL_VISCOSITY", "darcy_friction_factor", "air_dynamic_viscosity",
     "sound_speed", "largest_stable_time_step", "PipeNetwork", "NetworkSamples",
+    "CHOKED_END_FLOW_FACTOR", "choked_end_flow",
 ]

@@ -12,12 +12,11 @@ import math
 from numba import njit
 
 from pneumo_twin.physics.pipe_line._layout import (
-    _C_RHO, _C_RHO_S, _CP, _DENSITY_EXPONENT, _EF_B_A, _EF_B_B, _EF_C_A, _EF_C_B, _EF_DPC_A,
-    _EF_DPC_B, _EF_F1, _EF_F2, _EF_F3, _EF_M_A, _EF_M_B, _EF_P, _EF_Q, _EF_Q_S, _EF_QA,
-    _EF_QA_S, _EF_QB, _EF_QB_S, _EF_T, _EF_T_IN, _EF_U, _EI_FLOW, _EI_KIND, _EI_PIPE,
-    _EI_VOL_A, _EI_VOL_B, _END_FLOW, _END_ORIFICE, _END_VOLUME, _FLOW_CHOKED, _G1, _GAMMA,
-    _HALF_G1, _JIT, _OK, _PF_AREA, _PI_CELLS, _PI_FIRST, _PRESSURE_EXPONENT, _R, _SONIC_OUT,
-    _TWO_OVER_G1, _VF_P, _VF_P_S, _VF_QE, _VF_QE_S, _VF_QM, _VF_QM_S, _VF_T, _VF_T_S)
+    _C_RHO, _C_RHO_S, _CP, _DENSITY_EXPONENT, _EF_B_A, _EF_B_B, _EF_BACKLOG_RATE, _EF_C_A,
+    _EF_C_B, _EF_DPC_A, _EF_DPC_B, _EF_F1, _EF_F2, _EF_F3, _EF_M_A, _EF_M_B, _EF_P, _EF_Q,
+    _EF_Q_S, _EF_QA, _EF_QA_S, _EF_QB, _EF_QB_S, _EF_T, _EF_T_IN, _EF_U, _EI_FLOW, _EI_KIND,
+    _EI_PIPE, _EI_VOL_A, _EI_VOL_B, _END_FLOW, _END_ORIFICE, _END_VOLUME, _G1, _GAMMA, _HALF_G1,
+    _JIT, _OK, _PF_AREA, _PI_CELLS, _PI_FIRST, _PRESSURE_EXPONENT, _R, _SONIC_OUT, _TWO_OVER_G1, _VF_P, _VF_P_S, _VF_QE, _VF_QE_S, _VF_QM, _VF_QM_S, _VF_T, _VF_T_S)
 from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP, _mass_flow
 
 _FACE_VOLUME, _FACE_FLOW, _FACE_ORIFICE = range(3)
@@ -152,8 +151,10 @@ def _end_flux(e, stage, pf, pi, cells, ef, ei, vf, vi, flows, state_row=_C_RHO):
     level-n state in the rows ``state_row``.. of ``cells``.
 
     Writes the x-direction face flux (stages 0, 1), the outward mass flows, the face pressure,
-    temperature and velocity, and adds the flows to the coupled volumes' rates.
-    Returns a status code (``_FLOW_CHOKED`` when a prescribed flow exceeds the choked capacity).
+    temperature and velocity, and adds the flows to the coupled volumes' rates. A prescribed
+    flow end demands its flow plus its backlog rate; beyond the choked capacity of the end the
+    face is sonic and passes that capacity (``_network_step`` carries the rest as backlog).
+    Returns a status code (``_OK``).
     """
     p = ei[e, _EI_PIPE]
     right = e & 1
@@ -173,6 +174,7 @@ def _end_flux(e, stage, pf, pi, cells, ef, ei, vf, vi, flows, state_row=_C_RHO):
     vt = _VF_T_S if stage == 1 else _VF_T
     status = _OK
     u = 0.0
+    flag = 0
     t_in = p_c / (rho_c * _R)
     qa = 0.0
     qb = 0.0
@@ -222,14 +224,14 @@ def _end_flux(e, stage, pf, pi, cells, ef, ei, vf, vi, flows, state_row=_C_RHO):
         else:
             qa = q_pipe
     elif kind == _END_FLOW:
-        q = flows[ei[e, _EI_FLOW]]
+        q = flows[ei[e, _EI_FLOW]] + ef[e, _EF_BACKLOG_RATE]
         t_in = ef[e, _EF_T_IN]
         if q != 0.0:
             u, flag = _solve_face(_FACE_FLOW, ef[e, _EF_U], rho_c, p_c, a_c, invariant, t_in,
                                   q / area, area, e, ef, pa, ta, pb, tb)
-            if flag != 0:
-                status = _FLOW_CHOKED
         p_f, rho_f, t_f = _face_state(u, rho_c, p_c, a_c, invariant, t_in)
+        if q != 0.0 and flag != 0:
+            q = area * rho_f * u            # the face is sonic: the pipe passes no more
         qa = q
     else:                                                # closed
         p_f, rho_f, t_f = _face_state(0.0, rho_c, p_c, a_c, invariant, t_in)

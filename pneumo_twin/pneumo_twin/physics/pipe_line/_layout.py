@@ -59,11 +59,12 @@ _END_CLOSED, _END_VOLUME, _END_ORIFICE, _END_FLOW = range(4)
 # end ints ei[e, col], e = 2 p (left end, x = 0) or 2 p + 1 (right end, x = L)
 _EI_KIND, _EI_PIPE, _EI_VOL_A, _EI_VOL_B, _EI_FLOW, _EI_REG = range(6)
 _EI_COLS = 6
-# end floats ef[e, col]
+# end floats ef[e, col]; a flow end's backlog is the prescribed mass its choked face could not
+# pass yet [kg], and its backlog rate the backlog over a step [kg/s], demanded on top
 (_EF_C_A, _EF_B_A, _EF_M_A, _EF_DPC_A, _EF_C_B, _EF_B_B, _EF_M_B, _EF_DPC_B, _EF_T_IN,
  _EF_F1, _EF_F2, _EF_F3, _EF_Q, _EF_QA, _EF_QB, _EF_Q_S, _EF_QA_S, _EF_QB_S, _EF_P, _EF_T,
- _EF_U, _EF_MASS_OUT, _EF_MASS_A, _EF_MASS_B) = range(24)
-_EF_COLS = 24
+ _EF_U, _EF_MASS_OUT, _EF_MASS_A, _EF_MASS_B, _EF_BACKLOG, _EF_BACKLOG_RATE) = range(26)
+_EF_COLS = 26
 # volume kinds and columns
 _VOL_ADIABATIC, _VOL_ISOTHERMAL, _VOL_RESERVOIR = range(3)
 (_VF_VOLUME, _VF_MASS, _VF_ENERGY, _VF_P, _VF_T, _VF_TWALL, _VF_MASS_S, _VF_ENERGY_S, _VF_P_S,

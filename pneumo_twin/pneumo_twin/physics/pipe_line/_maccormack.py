@@ -16,7 +16,8 @@ from pneumo_twin.physics.pipe_line._boundary import _end_flux
 from pneumo_twin.physics.pipe_line._layout import (
     _C_ENER, _C_ENER_N, _C_ENER_S, _C_F2, _C_F2_S, _C_F3, _C_F3_S, _C_MOM, _C_MOM_N, _C_MOM_S,
     _C_P, _C_P_N, _C_RHO, _C_RHO_N, _C_RHO_S, _C_S2, _C_S2_S, _C_S3, _C_S3_S, _CFL_BROKEN, _CV,
-    _EF_C_A, _EF_C_B, _EF_F1, _EF_F2, _EF_F3, _EF_MASS_A, _EF_MASS_B, _EF_MASS_OUT, _EF_P,
+    _EF_BACKLOG, _EF_BACKLOG_RATE, _EF_C_A, _EF_C_B, _EF_F1, _EF_F2, _EF_F3, _EF_MASS_A,
+    _EF_MASS_B, _EF_MASS_OUT, _EF_P,
     _EF_Q, _EF_Q_S, _EF_QA, _EF_QA_S, _EF_QB, _EF_QB_S, _EF_T, _EI_FLOW, _EI_REG, _G1, _GAMMA,
     _JIT, _OK, _PF_FRIC_LAM, _PF_FRIC_TURB, _PF_G_LAM, _PF_G_TURB, _PF_HAALAND_A, _PF_HEAT,
     _PF_INV_2D, _PF_KAPPA, _PF_LAMBDA, _PF_PRESSURE_SUM, _PF_RE_COEF, _PF_TR_C0, _PF_TR_C1,
@@ -367,6 +368,9 @@ def _network_step(dt, pf, pi, cells, state_row, ef, ei, vf, vi, rf, flows, info,
         vf[v, _VF_QE] = 0.0
         vf[v, _VF_QM_S] = 0.0
         vf[v, _VF_QE_S] = 0.0
+    inv_dt = 1.0 / dt
+    for e in range(n_ends):
+        ef[e, _EF_BACKLOG_RATE] = ef[e, _EF_BACKLOG] * inv_dt
     # level n: boundary fluxes, predictor
     for e in range(n_ends):
         status = _end_flux(e, 0, pf, pi, cells, ef, ei, vf, vi, flows, state_row)
@@ -416,6 +420,9 @@ def _network_step(dt, pf, pi, cells, state_row, ef, ei, vf, vi, rf, flows, info,
         ef[e, _EF_MASS_OUT] += half_dt * (ef[e, _EF_Q] + ef[e, _EF_Q_S])
         ef[e, _EF_MASS_A] += half_dt * (ef[e, _EF_QA] + ef[e, _EF_QA_S])
         ef[e, _EF_MASS_B] += half_dt * (ef[e, _EF_QB] + ef[e, _EF_QB_S])
+        if ei[e, _EI_FLOW] >= 0:      # prescribed over the step minus passed
+            ef[e, _EF_BACKLOG] += dt * flows[ei[e, _EI_FLOW]] - half_dt * (ef[e, _EF_Q]
+                                                                        + ef[e, _EF_Q_S])
         r = ei[e, _EI_REG]
         if r >= 0:
             target = _opening_target(ef[e, _EF_P], rf[r, _RF_SET], rf[r, _RF_BAND])

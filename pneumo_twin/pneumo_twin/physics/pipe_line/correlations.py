@@ -1,8 +1,9 @@
 """Correlations of pipe flow: wall friction, viscosity, speed of sound, the CFL limit.
 
-Offers ``darcy_friction_factor`` (laminar 64/Re, Blasius or Haaland), ``air_dynamic_viscosity``
-(Sutherland), ``sound_speed`` and ``largest_stable_time_step`` (the CFL condition of the
-MacCormack scheme), with ``DEFAULT_CFL_MAX``. Plain Python and numpy.
+Offers ``choked_end_flow`` (the most a pipe end can pass, its face sonic, with
+``CHOKED_END_FLOW_FACTOR``), ``darcy_friction_factor`` (laminar 64/Re, Blasius or Haaland),
+``air_dynamic_viscosity`` (Sutherland), ``sound_speed`` and ``largest_stable_time_step`` (the
+CFL condition of the MacCormack scheme), with ``DEFAULT_CFL_MAX``. Plain Python and numpy.
 
 References
 ----------
@@ -17,8 +18,11 @@ import numpy as np
 from pneumo_twin.errors import DomainError
 from pneumo_twin.physics.pipe_line._layout import _GAMMA, _R
 
-__all__ = ["DEFAULT_CFL_MAX", "darcy_friction_factor", "air_dynamic_viscosity", "sound_speed",
-           "largest_stable_time_step"]
+__all__ = ["DEFAULT_CFL_MAX", "CHOKED_END_FLOW_FACTOR", "darcy_friction_factor",
+           "air_dynamic_viscosity", "sound_speed", "largest_stable_time_step", "choked_end_flow"]
+
+CHOKED_END_FLOW_FACTOR = _GAMMA * (2.0 / (_GAMMA + 1.0)) ** ((_GAMMA + 1.0) / (_GAMMA - 1.0))
+"""Choked flow of a pipe end fed by a simple wave from rest over ``p A / a`` [-] (0.4689)."""
 
 DEFAULT_CFL_MAX = 1.0
 """Largest Courant number (|u| + a) dt / dx accepted: MacCormack's linear stability limit [-]."""
@@ -161,3 +165,47 @@ def largest_stable_time_step(grid_spacing, wave_speed, cfl_max=DEFAULT_CFL_MAX):
     if not wave_speed > 0.0:
         raise DomainError("wave_speed", wave_speed, "> 0 m/s")
     return float(cfl_max * grid_spacing / wave_speed)
+
+
+def choked_end_flow(pressure, temperature, inner_diameter):
+    """Choked flow of a pipe end drawn from gas at rest: the end face sonic [kg/s].
+
+    An expansion wave from rest (p, T) accelerates the gas along the simple wave,
+    ``a' = a - (gamma - 1) u / 2``; the end passes the most when its face is sonic,
+    ``u = a' = 2 a / (gamma + 1)``, with the density isentropic from rest:
+
+        q* = rho* a* A = gamma (2 / (gamma + 1))^((gamma + 1) / (gamma - 1)) p A / a
+
+    (0.4689 p A / a for gamma = 1.4; with the characteristic impedance Z = a / A of the line,
+    ``q* = 0.4689 p / Z``).
+
+    Parameters
+    ----------
+    pressure : float
+        Pressure of the gas at rest, absolute [Pa].
+    temperature : float
+        Its temperature [K].
+    inner_diameter : float
+        Pipe inner diameter D [m].
+
+    Returns
+    -------
+    float
+        q* [kg/s].
+
+    Notes
+    -----
+    The unsteady limit, before waves reflected at the far end arrive. Fed steadily from a
+    reservoir at (p, T) through a frictionless pipe, the sonic exit passes the larger
+    ``p A sqrt(gamma / (R T)) (2 / (gamma + 1))^((gamma + 1) / (2 (gamma - 1)))``
+    (0.8102 p A / a).
+
+    Examples
+    --------
+    A 4 mm supply pipe at 6.25 bar and 20 degC:
+
+    >>> round(choked_end_flow(6.25e5, 293.15, 0.004) * 1e3, 2)
+    10.73
+    """
+    area = math.pi / 4.0 * inner_diameter * inner_diameter
+    return float(CHOKED_END_FLOW_FACTOR * pressure * area / sound_speed(temperature))

@@ -15,13 +15,13 @@ from pneumo_twin.errors import DomainError
 from pneumo_twin.physics.pipe_line._boundary import _end_flux
 from pneumo_twin.physics.pipe_line._layout import (
     _C_ENER, _C_MOM, _C_RHO, _C_ROWS, _CFL_BROKEN, _CV, _EF_C_A, _EF_COLS, _EF_DPC_A,
-    _EF_DPC_B, _EF_C_B, _EF_MASS_A, _EF_MASS_B, _EF_MASS_OUT, _EF_P, _EF_T, _EF_T_IN,
+    _EF_DPC_B, _EF_C_B, _EF_MASS_A, _EF_MASS_B, _EF_MASS_OUT, _EF_P, _EF_T, _EF_T_IN, _EF_BACKLOG,
     _EI_COLS, _EI_FLOW, _EI_KIND, _EI_PIPE, _EI_REG, _EI_VOL_A, _EI_VOL_B, _END_CLOSED,
     _END_FLOW, _END_ORIFICE, _END_VOLUME, _FRICTION_CODES, _G1, _HEAT_CODES, _OK, _PF_AREA,
     _PF_COLS, _PF_DX, _PF_FRIC_LAM, _PF_FRIC_TURB, _PF_G_LAM, _PF_G_TURB, _PF_HAALAND_A,
     _PF_HEAT, _PF_INV_2D, _PF_KAPPA, _PF_LAMBDA, _PF_RE_COEF, _PF_TR_C0, _PF_TR_C1, _PF_TWALL,
     _PF_WAVE_LIMIT, _PI_COLS, _PROBE_CELL, _PROBE_END, _PROBE_VOLUME, _R, _RF_COLS, _RF_Y,
-    _STATE_BROKEN, _VF_COLS, _VF_ENERGY, _VF_ENERGY_S, _VF_MASS, _VF_MASS_IN, _VF_MASS_S,
+    _VF_COLS, _VF_ENERGY, _VF_ENERGY_S, _VF_MASS, _VF_MASS_IN, _VF_MASS_S,
     _VF_P, _VF_P_S, _VF_T, _VF_T_S, _VF_TWALL, _VF_VOLUME, _VOL_ADIABATIC, _VOL_ISOTHERMAL,
     _VOL_RESERVOIR)
 from pneumo_twin.physics.pipe_line._maccormack import _advance_network
@@ -637,9 +637,9 @@ proportional_band, time_constant, subsonic_index
         ------
         DomainError
             When a step would break the CFL condition (``<pipe>.time_step``, naming the wave
-            speed and the largest stable step), when the state turns non-physical, or when a
-            prescribed flow exceeds what the pipe end can pass choked. The network is left
-            at the last completed step.
+            speed and the largest stable step) or when the state turns non-physical. The
+            network is left at the last completed step. A prescribed flow beyond what its
+            pipe end can pass is not refused: the end chokes (``flow_backlog``).
         """
         self.build()
         n_steps = int(n_steps)
@@ -695,16 +695,10 @@ proportional_band, time_constant, subsonic_index
                 f"t = {self.time:.6g} s, where its wave speed |u| + a reached {wave:.1f} m/s "
                 f"(dx = {spec['dx']:.4g} m, CFL <= {self.cfl_max:g}); the step was refused and "
                 f"the network kept at t")
-        if status == _STATE_BROKEN:
-            spec = self._pipes[index]
-            raise DomainError(f"{spec['name']}.state", "non-physical",
-                              f"finite positive pressure and density at t = {self.time:.6g} s "
-                              f"(the network is kept at t)")
-        p, side = divmod(index, 2)
-        column = self._ends[(p, side)]["flow"]
-        raise DomainError(f"flows[{column}]", float(flows[column]),
-                          f"within the choked capacity of the {('left', 'right')[side]} end "
-                          f"of pipe '{self._pipes[p]['name']}' at t = {self.time:.6g} s")
+        spec = self._pipes[index]
+        raise DomainError(f"{spec['name']}.state", "non-physical",
+                          f"finite positive pressure and density at t = {self.time:.6g} s "
+                          f"(the network is kept at t)")
 
     # -- state ------------------------------------------------------------------------------
 
@@ -758,10 +752,22 @@ proportional_band, time_constant, subsonic_index
         return float(self._ef[2 * self._pipe_index[pipe] + _SIDES[side], _EF_MASS_OUT])
 
     def flow_mass(self, column):
-        """Mass drawn through prescribed-flow end ``column`` since t = 0 [kg]."""
+        """Mass that has left through prescribed-flow end ``column`` since t = 0 [kg]."""
         self.build()
         p, side = self._flow_ends[column]
         return float(self._ef[2 * p + side, _EF_MASS_OUT])
+
+    def flow_backlog(self, column):
+        """Prescribed mass that the choked end ``column`` has not passed yet [kg].
+
+        A prescribed flow beyond what the pipe end can pass (its face sonic) is limited to
+        that choked flow; the rest is demanded on top in the following steps, so that the
+        prescribed mass is passed in the end (``flow_mass + flow_backlog`` is the prescribed
+        mass since t = 0). Zero while the end never chokes.
+        """
+        self.build()
+        p, side = self._flow_ends[column]
+        return float(self._ef[2 * p + side, _EF_BACKLOG])
 
     def regulator_masses(self, pipe, side):
         """``(supplied, relieved)``: mass the regulator at a pipe end took from its supply and
