@@ -19,6 +19,12 @@ supply network's advance takes at each grid (the default plant's machine, as the
 node runs it live). ``--filter-study`` reruns the cases with the coupling's supply filter at
 10, 25, 50 and 200 ms.
 
+``--map`` runs only the supply map instead (:mod:`pneumo_twin.studies.supply_map`): one case
+(``--map-case``, default A_331) with the regulator's sonic conductance (1e-9 to 1e-6), the
+supply-pipe bore (4 to 12 mm) and the vessel volume (0 to 20 L) each varied alone, on a 40 mm
+grid (``--map-grid-spacing``); it writes ``supply_map.json``, ``supply_map.md``,
+``figures/supply_map.png`` and ``figures/supply_map_ratio.png``.
+
 Results are cached (``<cache-dir>/extended/<hash>.json``; the DTVA runs in
 ``<cache-dir>/sweep/``, shared with ``pneumo-twin sweep``); ``--no-cache`` reruns. Progress
 and timing go to stderr; errors are one line.
@@ -77,6 +83,13 @@ def add_arguments(parser):
     parser.add_argument("--filter-study", action="store_true",
                         help="also rerun the cases with the supply filter at 10, 25, 50 and "
                              "200 ms")
+    parser.add_argument("--map", action="store_true",
+                        help="run the supply map instead: overestimation and DTVA error over "
+                             "regulator conductance, supply-pipe bore and vessel volume")
+    parser.add_argument("--map-case", default="A_331", metavar="X_ijk",
+                        help="case of the supply map (default: A_331)")
+    parser.add_argument("--map-grid-spacing", type=float, default=0.04, metavar="M",
+                        help="pipe cell width of the supply map [m] (default: 0.04)")
     parser.add_argument("--no-cache", action="store_true",
                         help="simulate everything again (the cache is refreshed)")
     parser.add_argument("--cache-dir", default=os.path.join("out", "cache"), metavar="DIR",
@@ -152,6 +165,8 @@ def run(args):
     cache_root = Path(args.cache_dir)
     common = {"cache_dir": cache_root / "extended", "use_cache": not args.no_cache,
               "workers": args.workers}
+    if args.map:
+        return _run_map(args, plant, common, cache_root, started)
     grid = filters = None
     try:
         cycles = [extended.parse_case_label(case) for case in cases]
@@ -226,4 +241,47 @@ def run(args):
         if not row["periodic"]:
             print(f"extended: warning: {row['case']} not periodic within {row['cycles_extended']}"
                   f" cycles (last change {row['periodicity_change']:.2g})", file=sys.stderr)
+    return 0
+
+
+def _run_map(args, plant, common, cache_root, started):
+    """``--map``: the supply map's runs, table, JSON and figures."""
+    from pneumo_twin.errors import DomainError, SimulationError
+    from pneumo_twin.studies import supply_map
+
+    if not 0.0 < args.map_grid_spacing <= 0.5:
+        fail(f"--map-grid-spacing {args.map_grid_spacing!r}: must be in (0, 0.5] m")
+    try:
+        rows, stats = supply_map.run_supply_map(
+            plant, args.map_case, accounting=args.accounting,
+            grid_spacing=args.map_grid_spacing, coupling=args.coupling,
+            dtva_cache_dir=cache_root / "sweep", progress=_Progress("supply map"), **common)
+    except (DomainError, SimulationError) as error:
+        fail(error)
+    output = Path(args.output)
+    output.mkdir(parents=True, exist_ok=True)
+    markdown = (f"Supply map of {args.map_case} (accounting {args.accounting}, grid "
+                f"{1e3 * args.map_grid_spacing:g} mm, {args.coupling} coupling)\n\n"
+                + supply_map.map_markdown(rows))
+    document = {"plant": plant.name, "case": args.map_case, "accounting": args.accounting,
+                "grid_spacing_m": args.map_grid_spacing, "coupling": args.coupling,
+                "dtva_error_limit_pct": supply_map.DTVA_ERROR_LIMIT_PCT, "points": rows,
+                "stats": stats}
+    written = []
+    if not args.no_figures:
+        machine = plant.machines[0]
+        defaults = {"regulator_conductance": machine.regulator.sonic_conductance,
+                    "supply_bore": machine.units[0].supply_pipe.inner_diameter,
+                    "vessel_volume": machine.vessel.volume}
+        folder = output / "figures"
+        written.append(supply_map.supply_map_figure(rows, folder / "supply_map.png",
+                                                    defaults=defaults))
+        written.append(supply_map.supply_ratio_figure(rows, folder / "supply_map_ratio.png"))
+    text = json.dumps(document, indent=1)
+    (output / "supply_map.json").write_text(text + "\n", encoding="utf-8")
+    (output / "supply_map.md").write_text(markdown + "\n", encoding="utf-8")
+    print(text if args.format == "json" else markdown)
+    print(f"supply map: {len(rows)} points: {stats['simulated']} simulated, {stats['cached']} "
+          f"from the cache; wall clock {time.perf_counter() - started:.1f} s; "
+          f"{len(written)} figures; output in {output}/", file=sys.stderr)
     return 0

@@ -252,6 +252,26 @@ def _assessment(plant, machine, unit, resolved, specific_energy, *, model, suppl
         projection=project_energy_for(energy, period, plant.operation, plant.tariff))
 
 
+def _warn_weak_supply(machine, temperature):
+    """Warn (``warnings``) for each unit whose supply lies where DTVA misestimates E_c by more
+    than ``DTVA_ERROR_LIMIT_PCT`` (``supply_network.dtva_misestimates``)."""
+    import warnings
+
+    from pneumo_twin.models.supply_network import (DTVA_ERROR_LIMIT_PCT,
+                                                   DTVA_RELIABLE_CONDUCTANCE_RATIO,
+                                                   dtva_misestimates, supply_conductance_ratio)
+
+    for unit in machine.units:
+        if dtva_misestimates(machine, unit, temperature):
+            ratio = supply_conductance_ratio(machine, unit, temperature)
+            warnings.warn(
+                f"{machine.name}/{unit.name}: supply conductance / valve conductance = "
+                f"{ratio:.2f} < {DTVA_RELIABLE_CONDUCTANCE_RATIO:g}: the constant-p_s (DTVA) "
+                f"model may misestimate E_c by more than {DTVA_ERROR_LIMIT_PCT:g} % "
+                f"(docs/extended.md, supply map); assess it with the extended supply model",
+                stacklevel=3)
+
+
 def assess_plant(plant, *, progress=None, model="auto"):
     """Assess every unit of ``plant``.
 
@@ -273,6 +293,12 @@ def assess_plant(plant, *, progress=None, model="auto"):
     ------
     DomainError, RecordError
         When the compressor's record cannot be analysed or p_d lies outside its range.
+
+    Warns
+    -----
+    UserWarning
+        For each unit whose supply (regulator and supply pipe) is weak enough for DTVA to
+        misestimate its E_c by more than 5 % (``supply_network.dtva_misestimates``).
     """
     if model not in MODELS:
         raise DomainError("model", model, "one of " + ", ".join(MODELS))
@@ -280,6 +306,7 @@ def assess_plant(plant, *, progress=None, model="auto"):
     total = len(plant.units())
     assessments = []
     for machine in plant.machines:
+        _warn_weak_supply(machine, plant.ambient.temperature)
         extended = model == "extended" or (model == "auto"
                                            and machine.supply_model == "extended")
         if extended:

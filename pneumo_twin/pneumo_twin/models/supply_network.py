@@ -13,6 +13,9 @@ Offers:
 - ``supply_pipe_can_choke``, ``choke_substeps``: whether a unit's supply pipe end can choke
   (its valve passes more than the pipe's sonic end), and the time-step division that keeps
   such a pipe within the CFL limit.
+- ``supply_conductance``, ``supply_conductance_ratio``, ``dtva_misestimates``: the supply's
+  sonic conductance seen from a valve (regulator and supply pipe's choked end in series), its
+  ratio to the valve's, and the rule of thumb of when DTVA misestimates E_c.
 - ``grid_convergence_study``, ``GridRun``: the network run at several grid spacings with
   CFL-matched time steps under the same draw history.
 
@@ -43,7 +46,8 @@ import numpy as np
 
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.parameters import Ambient
-from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
+from pneumo_twin.physics.constants import (GAS_CONSTANT, HEAT_CAPACITY_RATIO,
+                                           ISO6358_REFERENCE_DENSITY)
 from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
                                            DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
                                            DEFAULT_TIME_STEP, PipeNetwork, choked_end_flow,
@@ -52,7 +56,9 @@ from pneumo_twin.physics.valve_flow import mass_flow_iso6358
 
 __all__ = [
     "SupplyBlock", "SupplyNetwork", "IdealSupply", "build_supply", "GridRun",
-    "grid_convergence_study", "supply_pipe_can_choke", "choke_substeps",
+    "grid_convergence_study", "supply_pipe_can_choke", "choke_substeps", "supply_conductance",
+    "supply_conductance_ratio", "dtva_misestimates", "DTVA_ERROR_LIMIT_PCT",
+    "DTVA_RELIABLE_CONDUCTANCE_RATIO",
 ]
 
 
@@ -199,6 +205,63 @@ def choke_substeps(machine, grid_spacing, time_step, temperature, cfl_max=DEFAUL
     largest = largest_stable_time_step(
         grid_spacing, 1.02 * _CHOKED_WAVE_SPEED * sound_speed(temperature), cfl_max)
     return max(1, math.ceil(time_step / largest * (1.0 - 1e-12)))
+
+
+DTVA_ERROR_LIMIT_PCT = 5.0
+"""DTVA error in E_c beyond which an assessment warns [%]."""
+
+DTVA_RELIABLE_CONDUCTANCE_RATIO = 0.1
+"""``C_supply / C_valve`` above which DTVA's E_c is within ``DTVA_ERROR_LIMIT_PCT`` of the
+extended model's (the rule of thumb of ``docs/extended.md``, from ``pneumo-twin extended
+--map``) [-]."""
+
+
+def supply_conductance(machine, unit, temperature=293.15):
+    """Sonic conductance of a machine's supply as seen from a unit's valve [m^3/(s Pa)].
+
+    The regulator (C_reg) and the supply pipe's choked end (C_pipe, its choked flow
+    :func:`~pneumo_twin.physics.pipe_line.choked_end_flow` over ``p rho_0``) in series, by
+    the usual rule for ISO 6358 components in series with b about 0.5,
+    ``1 / C_supply^2 = 1 / C_reg^2 + 1 / C_pipe^2``.
+
+    Parameters
+    ----------
+    machine : pneumo_twin.models.parameters.Machine
+        With a regulator (extended supply).
+    unit : pneumo_twin.models.parameters.ActuationUnit
+        With a supply pipe.
+    temperature : float
+        Temperature of the supply air [K].
+
+    Returns
+    -------
+    float
+        C_supply [m^3/(s Pa)]; ``inf`` for a machine without a regulator (ideal supply).
+    """
+    if machine.regulator is None or unit.supply_pipe is None:
+        return math.inf
+    pipe = choked_end_flow(1.0e5, temperature, unit.supply_pipe.inner_diameter) / (
+        1.0e5 * ISO6358_REFERENCE_DENSITY)
+    regulator = machine.regulator.sonic_conductance
+    return 1.0 / math.sqrt(1.0 / regulator ** 2 + 1.0 / pipe ** 2)
+
+
+def supply_conductance_ratio(machine, unit, temperature=293.15):
+    """``C_supply / C_valve`` [-]: the supply's conductance over the unit's directional valve's
+    (``supply_conductance``); large for a stiff supply, below 1 for a starved one."""
+    return supply_conductance(machine, unit, temperature) / \
+        unit.directional_valve.sonic_conductance
+
+
+
+def dtva_misestimates(machine, unit, temperature=293.15):
+    """Whether a unit's supply is weak enough for DTVA (constant p_s) to misestimate its E_c
+    by more than ``DTVA_ERROR_LIMIT_PCT``: ``C_supply / C_valve`` below
+    ``DTVA_RELIABLE_CONDUCTANCE_RATIO``. False without an extended supply's parts."""
+    if machine.regulator is None or unit.supply_pipe is None:
+        return False
+    return supply_conductance_ratio(machine, unit, temperature) < \
+        DTVA_RELIABLE_CONDUCTANCE_RATIO
 
 
 class SupplyNetwork:

@@ -71,7 +71,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import multiprocessing
 import os
 import re
 import time
@@ -89,7 +88,8 @@ from pneumo_twin.models.paper_cases import LOAD_CASES, CaseCycle, case_cycles, c
 from pneumo_twin.models.parameters import Plant
 from pneumo_twin.physics.energy import ACCOUNTINGS
 from pneumo_twin.studies.runner import DEFAULT_CACHE_DIR as SWEEP_CACHE_DIR
-from pneumo_twin.studies.runner import read_cache_entry, run_specs, write_cache_entry
+from pneumo_twin.studies.runner import (process_pool, read_cache_entry, run_specs,
+                                        write_cache_entry)
 
 __all__ = [
     "EXTENDED_CASES", "PAPER_GRID_SPACING", "GRID_STUDY_SPACINGS", "FILTER_STUDY_TIMES",
@@ -656,16 +656,17 @@ def run_extended(specs, *, cache_dir=DEFAULT_CACHE_DIR, use_cache=True, workers=
         if progress:
             progress(count, len(todo), done[key])
 
-    if workers == 1 or "fork" not in multiprocessing.get_all_start_methods():
+    if workers == 1:
         for count, key in enumerate(todo, start=1):
             finish(key, _worker(*arguments(key)), count)
     elif todo:
-        context = multiprocessing.get_context("fork")
-        with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
-                                                    mp_context=context) as pool:
+        pool = process_pool(workers)        # the runner's warm pool
+        try:
             futures = {pool.submit(_worker, *arguments(key)): key for key in todo}
             for count, future in enumerate(concurrent.futures.as_completed(futures), start=1):
                 finish(futures[future], future.result(), count)
+        finally:
+            pool.shutdown(cancel_futures=True)
     failed = sum(1 for key in todo if "error" in done[key])
     stats = {"requested": len(specs), "distinct": len(distinct),
              "cached": len(distinct) - len(todo), "simulated": len(todo), "failed": failed,
