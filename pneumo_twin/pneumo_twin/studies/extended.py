@@ -35,10 +35,11 @@ The extended model
 supply (:class:`~pneumo_twin.models.supply_network.SupplyNetwork`: plant distribution p_d ->
 relieving regulator -> 8 m x 25 mm pipe -> 9.6 L vessel -> 2.40 m x 8 mm pipe -> directional
 valve, MacCormack pipes) and the unit model (the 0.6 m chamber pipes lumped in it, Eq. 4-5).
-Its coupling is machine.py's: explicit blocks of 2 ms, each unit holding the valve-inlet
-pressure through a first-order filter (100 ms by default). The unit therefore feels the slow
-pressure drops of the regulator, vessel and pipe, not the acoustic swings at the valve inlet;
-``filter_study`` shows how much the result depends on that time constant.
+Its coupling is :mod:`pneumo_twin.models.coupling`'s: by default ``line`` (the unit sees its
+supply pipe's wave pressure and impedance, p_s = p_w - Z q, in blocks of 1 ms), or
+``filter`` (each unit holding the valve-inlet pressure through a first-order filter in blocks
+of 2 ms; ``filter_study`` shows how much the result depends on its time constant). The supply
+map over the supply's parameters is :mod:`pneumo_twin.studies.supply_map`.
 
 Accounting
 ----------
