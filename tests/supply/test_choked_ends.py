@@ -136,3 +136,24 @@ def test_a_machine_with_4_mm_supply_pipes_runs_four_cycles_with_its_pipes_chokin
     assert abs(result.mass_balance_error) < 1e-12 * per_cycle * 12
     assert abs(result.coupling_error) < 1e-12 * per_cycle * 12
     assert largest_backlog < 1e-2 * per_cycle   # the line coupling's cap: the pipe rarely owes
+
+
+def test_supply_pipes_that_can_choke_get_cfl_sub_steps_for_a_sonic_exit():
+    import dataclasses
+
+    from pneumo_twin.config import default_config_path, load_plant
+    from pneumo_twin.models.coupling import supply_time_step
+    from pneumo_twin.models.supply_network import choke_substeps, supply_pipe_can_choke
+
+    machine = load_plant(default_config_path()).machines[0]
+    dx = 0.04
+    step = supply_time_step(dx, 1e-3)
+    assert not any(supply_pipe_can_choke(unit) for unit in machine.units)     # 8 mm
+    assert choke_substeps(machine, dx, step, 293.15) == 1
+    for bore in (0.004, 0.005):
+        narrow = dataclasses.replace(machine, units=tuple(dataclasses.replace(
+            u, supply_pipe=dataclasses.replace(u.supply_pipe, inner_diameter=bore))
+            for u in machine.units))
+        n = choke_substeps(narrow, dx, step, 293.15)
+        sonic_exit = 2.0 * math.sqrt(2.0 / (GAMMA + 1.0)) * sound_speed(293.15)   # 2 a*
+        assert n > 1 and sonic_exit * (step / n) / dx <= 1.0 < sonic_exit * step / dx
