@@ -11,66 +11,99 @@ import pytest
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models import unit_kernel as kernel
 from pneumo_twin.models.actuation_unit import ActuationUnitModel
-from pneumo_twin.models.parameters import Load, ValveWay, WorkCycle
+from pneumo_twin.models.parameters import ForceWindow, Load, ValveWay, WorkCycle
 from pneumo_twin.models.work_cycle import WorkCycleController, simulate_work_cycle
 from pneumo_twin.physics.constants import HEAT_CAPACITY_RATIO, ISOCHORIC_HEAT_CAPACITY
+from reference.paper_model import PaperModel, baseline_work_cycle
 
 
-def _kernel_rhs_in_paper_variables(model, paper, command, supply, supply_temperature, contact):
+def _kernel_rhs_in_paper_variables(model, reference, paper, inputs, contact):
     """dy/dt of Eq. 16 from the compiled (mass, internal energy) right-hand side."""
     state = np.zeros(kernel.N_STATE)
     kernel.conservative_state(paper, model.parameters, state)
     mode = np.array([contact], dtype=np.int64)
     rates = np.empty(kernel.N_STATE)
-    inputs = np.zeros(kernel.N_INPUTS)  # the kernel does not bounds-check: every slot is read
-    inputs[[kernel.I_VALVE_COMMAND, kernel.I_SUPPLY_PRESSURE, kernel.I_SUPPLY_TEMPERATURE]] = (
-        command, supply, supply_temperature)
     assert kernel.unit_rhs(state, model.parameters, inputs, mode, model.windows, rates,
                            np.empty(4))
-    velocity = 0.0 if contact else paper[5]
-    area_alpha, area_beta = model.unit.cylinder.area_alpha, model.unit.cylinder.area_beta
-    volumes = {0: model.unit.cylinder.dead_volume_alpha + area_alpha * paper[4],
-               2: model.unit.pipe_alpha.volume,
-               6: model.unit.cylinder.dead_volume_beta
-               + area_beta * (model.unit.cylinder.max_stroke - paper[4]),
-               8: model.unit.pipe_beta.volume}
-    volume_rates = {0: area_alpha * velocity, 2: 0.0, 6: -area_beta * velocity, 8: 0.0}
+    volume_alpha, rate_alpha, volume_beta, rate_beta = reference.volumes(
+        paper[4], 0.0 if contact else paper[5])
+    volumes = {0: (volume_alpha, rate_alpha), 2: (model.unit.pipe_alpha.volume, 0.0),
+               6: (volume_beta, rate_beta), 8: (model.unit.pipe_beta.volume, 0.0)}
     result = np.empty(10)
-    for slot, volume in volumes.items():
+    for slot, (volume, volume_rate) in volumes.items():
         mass = state[slot]
         mass_rate, energy_rate = rates[slot], rates[slot + 1]
         temperature, pressure = paper[slot], paper[slot + 1]
         result[slot] = (energy_rate - ISOCHORIC_HEAT_CAPACITY * temperature * mass_rate) / (
             ISOCHORIC_HEAT_CAPACITY * mass)
         result[slot + 1] = ((HEAT_CAPACITY_RATIO - 1.0) * energy_rate
-                            - pressure * volume_rates[slot]) / volume
+                            - pressure * volume_rate) / volume
     result[4], result[5] = rates[kernel.S_POSITION], rates[kernel.S_VELOCITY]
-    return result
+    forward = inputs[kernel.I_VALVE_COMMAND] > 0.0
+    return result, rates[kernel.Q_SUPPLY_ALPHA if forward else kernel.Q_SUPPLY_BETA]
 
 
-@pytest.mark.parametrize("heat, coefficient", [("isothermal", 0.0), ("adiabatic", 0.0),
-                                               ("convective", 40.0)])
-def test_compiled_rhs_is_the_paper_model(unit_factory, ambient, heat, coefficient):
-    unit = unit_factory(heat=heat, heat_transfer_coefficient=coefficient)
-    model = ActuationUnitModel(unit, ambient)
+_WINDOWS = (ForceWindow(force=100.0, start_fraction=0.3, end_fraction=1.0, during="forward"),
+            ForceWindow(force=-30.0, start_fraction=0.0, end_fraction=0.5, during="always"),
+            ForceWindow(force=20.0, start_fraction=0.2, end_fraction=0.6, during="backward"))
+
+
+# Every input of the compiled right-hand side: heat modes, Eq. 12 with the orifice in parallel,
+# a supply line impedance, a block-held external force, force windows and gravity.
+@pytest.mark.parametrize("heat, coefficient, parallel, impedance, loaded", [
+    ("isothermal", 0.0, False, False, False), ("adiabatic", 0.0, False, False, False),
+    ("convective", 40.0, False, False, False), ("isothermal", 0.0, True, True, True),
+    ("adiabatic", 0.0, True, False, True), ("convective", 40.0, False, True, True),
+    ("convective", 15.0, True, True, False)])
+def test_compiled_rhs_is_the_paper_model(unit_factory, ambient, heat, coefficient, parallel,
+                                         impedance, loaded):
+    unit = unit_factory(heat=heat, heat_transfer_coefficient=coefficient,
+                        forces=_WINDOWS if loaded else (), incline_deg=30.0 if loaded else 0.0)
+    model = ActuationUnitModel(unit, ambient, orifice_in_parallel=parallel)
+    reference = PaperModel(unit, ambient, orifice_in_parallel=parallel)
     generator = np.random.default_rng(7)
-    for _ in range(40):
+    positions = np.concatenate([np.linspace(0.0, unit.stroke, 13),  # window edges and ramps
+                                generator.uniform(0.0, unit.stroke, 47)])
+    for position in positions:
         isothermal = heat == "isothermal"
         temperatures = (np.full(4, ambient.temperature) if isothermal
                         else generator.uniform(240.0, 360.0, 4))
         pressures = generator.uniform(0.9e5, 7.5e5, 4)
         paper = np.array([temperatures[0], pressures[0], temperatures[1], pressures[1],
-                          generator.uniform(0.0, unit.stroke), generator.uniform(-2.0, 2.0),
+                          position, generator.uniform(-2.0, 2.0),
                           temperatures[2], pressures[2], temperatures[3], pressures[3]])
-        command = float(generator.integers(0, 2))
-        supply = generator.uniform(3e5, 8e5)
-        supply_temperature = generator.uniform(280.0, 310.0)
+        inputs = np.zeros(kernel.N_INPUTS)  # the kernel does not bounds-check: every slot read
+        inputs[kernel.I_VALVE_COMMAND] = float(generator.integers(0, 2))
+        inputs[kernel.I_SUPPLY_PRESSURE] = generator.uniform(3e5, 8e5)
+        inputs[kernel.I_SUPPLY_TEMPERATURE] = generator.uniform(280.0, 310.0)
+        inputs[kernel.I_EXTERNAL_FORCE] = generator.uniform(-80.0, 80.0) if loaded else 0.0
+        # Z = a / A of a 4-8 mm supply pipe: 3e6 to 3e7 Pa s/kg.
+        inputs[kernel.I_SUPPLY_IMPEDANCE] = 10.0 ** generator.uniform(6.5, 7.5) if impedance else 0.0
         contact = int(generator.integers(-1, 2))
-        expected = model.rhs(paper, command, supply, supply_temperature, contact=contact)
-        got = _kernel_rhs_in_paper_variables(model, paper, command, supply, supply_temperature,
-                                             contact)
+        expected = reference.rates(paper, inputs[kernel.I_VALVE_COMMAND],
+                                   inputs[kernel.I_SUPPLY_PRESSURE],
+                                   inputs[kernel.I_SUPPLY_TEMPERATURE], contact=contact,
+                                   external_force=inputs[kernel.I_EXTERNAL_FORCE],
+                                   supply_impedance=inputs[kernel.I_SUPPLY_IMPEDANCE])
+        got, supply_flow = _kernel_rhs_in_paper_variables(model, reference, paper, inputs,
+                                                          contact)
+        expected, expected_supply = np.array(expected[:10]), expected[10]
         scale = np.abs(expected) + np.array([1.0, 1e3, 1.0, 1e3, 1e-6, 1e-3] + [1.0, 1e3] * 2)
-        assert np.all(np.abs(got - expected) <= 1e-9 * scale)
+        assert np.all(np.abs(got - expected) <= 1e-9 * scale), (position, got - expected)
+        assert supply_flow == pytest.approx(expected_supply, rel=1e-9, abs=1e-15)
+
+
+def test_the_oracle_sees_each_input(unit_factory, ambient):
+    # The inputs the random comparison covers do change the rates (so that test can fail).
+    unit = unit_factory(heat="adiabatic", forces=_WINDOWS[:1])
+    paper = [300.0, 3e5, 300.0, 5e5, 0.2, 0.5, 300.0, 2e5, 300.0, 1.5e5]
+    plain = PaperModel(unit, ambient).rates(paper, 1.0, 7e5, 293.15)
+    parallel = PaperModel(unit, ambient, orifice_in_parallel=True).rates(paper, 1.0, 7e5, 293.15)
+    assert parallel[1] > plain[1]                   # more inflow into chamber alpha
+    lined = PaperModel(unit, ambient).rates(paper, 1.0, 7e5, 293.15, supply_impedance=1e7)
+    assert 0.0 < lined[10] < plain[10]              # p_s = p_w - Z q < p_w
+    pushed = PaperModel(unit, ambient).rates(paper, 1.0, 7e5, 293.15, external_force=50.0)
+    assert pushed[5] == pytest.approx(plain[5] - 50.0 / unit.load.moving_mass)
 
 
 def _mass_residual(totals_change):
@@ -187,9 +220,8 @@ def test_physics_and_models_import_without_ros():
 @pytest.mark.parametrize("heat", ["isothermal", "adiabatic"])
 def test_model_agrees_with_an_independent_scipy_integration(unit_factory, ambient,
                                                             supply_pressure, heat):
-    # The bench baseline: Eq. 6-13 in the paper's variables, solve_ivp (BDF), phase by phase.
-    from pneumo_twin.bench.model_bench import baseline_work_cycle
-
+    # The oracle (also the bench's baseline): Eq. 6-13 in the paper's variables, solve_ivp (BDF),
+    # phase by phase.
     unit = unit_factory(heat=heat)
     reference = baseline_work_cycle(unit, ambient, supply_pressure, ambient.temperature,
                                     rtol=1e-8)["supply_mass"][0]

@@ -8,7 +8,8 @@ simulated second of ``ActuationUnitModel.advance`` running the work cycle on one
 1 s blocks (offline) and in 10 ms blocks (live); the baseline integrates the same equations
 (Eq. 1, 6-13, the same laminar regularisation) in the paper's variables with
 ``scipy.integrate.solve_ivp`` (BDF) and a plain Python right-hand side, phase by phase with
-terminal events, the way one would write it first. Numba's warm-up (compilation, or loading
+terminal events, the way one would write it first: it is the test suite's oracle,
+``tests/reference/paper_model.py``, so the bench needs a source checkout. Numba's warm-up (compilation, or loading
 its cache) is timed apart.
 
 Run as ``python -m pneumo_twin.bench.model_bench [--json]``.
@@ -18,19 +19,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import json
 import math
 import sys
 import time
-
-import numpy as np
+from pathlib import Path
 
 __all__ = ["run", "baseline_work_cycle", "case_a_unit"]
 
-_GAS_CONSTANT = 287.05
-_GAMMA = 1.4
-_RHO0 = 1.185
-_T0 = 293.15
+_REFERENCE = Path("tests") / "reference" / "paper_model.py"
 
 
 def case_a_unit(end_stop_pct=20.0, forward_velocity=1.0, dwell_time=0.1):
@@ -53,162 +51,36 @@ def case_a_unit(end_stop_pct=20.0, forward_velocity=1.0, dwell_time=0.1):
     return unit, plant.ambient, machine.supply_pressure, machine.supply_temperature
 
 
-def _flow_function(p_up, p_dw, b, m, cracking, gap):
-    r = p_dw / p_up
-    r_close = 1.0 - cracking / p_up
-    if r >= r_close:
-        return 0.0
-    if r <= b:
-        return 1.0
-    span = r_close - b
-    g = r_close - r
-    delta = min(gap, 0.5 * span)
-    if g >= delta:
-        return (1.0 - ((r - b) / span) ** 2) ** m
-    s = 1.0 - delta / span
-    value = (1.0 - s * s) ** m
-    slope = 2.0 * m * s * (1.0 - s * s) ** (m - 1.0) / span
-    return g * ((2.0 * value / delta - slope) + (slope - value / delta) / delta * g)
+def paper_model_module():
+    """The test suite's paper-form oracle, ``tests/reference/paper_model.py``, as a module.
 
+    The baseline is the one independent statement of the paper's equations that the tests
+    check the compiled model against; the bench times it instead of keeping a second copy.
 
-def _flow(p_up, p_dw, t_up, way, gap, cracking=0.0):
-    c, b, m = way
-    return c * _RHO0 * p_up * math.sqrt(_T0 / t_up) * _flow_function(p_up, p_dw, b, m,
-                                                                     cracking, gap)
-
-
-def baseline_work_cycle(unit, ambient, supply_pressure, supply_temperature, cycles=1,
-                        method="BDF", rtol=1e-6, gap=1e-3, stiction_velocity=1e-3):
-    """Work cycles of the unit with solve_ivp and a plain Python right-hand side (baseline).
-
-    Parameters
-    ----------
-    unit : ActuationUnit
-        Orifice conductances set; isothermal or adiabatic heat exchange.
-    ambient : Ambient
-        p_a, absolute [Pa], and T_a [K].
-    supply_pressure : float
-        p_s, absolute [Pa].
-    supply_temperature : float
-        T_s [K].
-    cycles : int
-        Cycles to simulate from rest on the rear end-stop.
-    method : str
-        solve_ivp method ("BDF" or "LSODA").
-    rtol : float
-        solve_ivp relative tolerance [-].
-    gap : float
-        Laminar branch width of the flow function [-].
-    stiction_velocity : float
-        Friction stiction band [m/s].
-
-    Returns
-    -------
-    dict
-        ``simulated_time`` [s], ``supply_mass`` per cycle [kg] (list), ``rhs_calls``.
+    Raises
+    ------
+    DomainError
+        When the package does not run from a source checkout (the file is not there).
     """
-    from scipy.integrate import solve_ivp
+    for folder in Path(__file__).resolve().parents:
+        path = folder / _REFERENCE
+        if path.is_file():
+            spec = importlib.util.spec_from_file_location("pneumo_twin_paper_model", path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            return module
+    from pneumo_twin.errors import DomainError
+    raise DomainError("reference", str(_REFERENCE), "a source checkout of pneumo-twin that "
+                      "holds it (the bench's baseline lives with the tests)")
 
-    cyl, load, valve = unit.cylinder, unit.load, unit.directional_valve
-    area_a, area_b = cyl.area_alpha, cyl.area_beta
-    stroke = unit.stroke
-    p_a, t_a = ambient.pressure, ambient.temperature
-    valve_way = (valve.sonic_conductance, valve.critical_pressure_ratio, valve.subsonic_index)
-    sides = []
-    for throttle, pipe in ((unit.throttle_alpha, unit.pipe_alpha),
-                           (unit.throttle_beta, unit.pipe_beta)):
-        check, orifice = throttle.check_valve, throttle.orifice
-        sides.append(((check.sonic_conductance, check.critical_pressure_ratio,
-                       check.subsonic_index), check.cracking_pressure,
-                      (orifice.sonic_conductance, orifice.critical_pressure_ratio,
-                       orifice.subsonic_index), pipe.volume))
-    isothermal = unit.heat_exchange.mode == "isothermal"
-    c_v = _GAS_CONSTANT / (_GAMMA - 1.0)
-    gravity = load.moving_mass * 9.80665 * math.sin(math.radians(load.incline_deg))
-    calls = [0]
 
-    def side_rates(u_supplied, t_c, p_c, t_p, p_p, v_c, dv_c, side):
-        check, cracking, orifice, v_p = side
-        if p_p > p_c:
-            q_tv, t_tv = _flow(p_p, p_c, t_p, check, gap, cracking), t_p
-        else:
-            q_tv, t_tv = -_flow(p_c, p_p, t_c, orifice, gap), t_c
-        p_node, t_node = (supply_pressure, supply_temperature) if u_supplied else (p_a, t_a)
-        if p_node > p_p:
-            q_dv, t_dv = _flow(p_node, p_p, t_node, valve_way, gap), t_node
-        else:
-            q_dv, t_dv = -_flow(p_p, p_node, t_p, valve_way, gap), t_p
-        m_c = p_c * v_c / (_GAS_CONSTANT * t_c)
-        m_p = p_p * v_p / (_GAS_CONSTANT * t_p)
-        if isothermal:
-            dt_c = dt_p = 0.0
-            dp_c = (_GAS_CONSTANT * t_c * q_tv - p_c * dv_c) / v_c
-            dp_p = _GAS_CONSTANT * t_p * (q_dv - q_tv) / v_p
-        else:
-            dt_c = _GAMMA * q_tv * t_tv / m_c - dv_c * p_c / (c_v * m_c) - q_tv * t_c / m_c
-            dp_c = -_GAMMA * dv_c * p_c / v_c + _GAMMA * _GAS_CONSTANT * q_tv * t_tv / v_c
-            dt_p = ((q_tv - q_dv) * t_p / m_p + _GAMMA * q_dv * t_dv / m_p
-                    - _GAMMA * q_tv * t_tv / m_p)
-            dp_p = _GAMMA * _GAS_CONSTANT * (q_dv * t_dv - q_tv * t_tv) / v_p
-        return dt_c, dp_c, dt_p, dp_p, q_dv
+def baseline_work_cycle(unit, ambient, supply_pressure, supply_temperature, **options):
+    """Work cycles with solve_ivp and the plain Python paper-form right-hand side (baseline).
 
-    def rhs(t, y, u, locked):
-        calls[0] += 1
-        x, v = y[4], (0.0 if locked else y[5])
-        v_ca = cyl.dead_volume_alpha + area_a * x
-        v_cb = cyl.dead_volume_beta + area_b * (cyl.max_stroke - x)
-        alpha = side_rates(u > 0, y[0], y[1], y[2], y[3], v_ca, area_a * v, sides[0])
-        beta = side_rates(u <= 0, y[6], y[7], y[8], y[9], v_cb, -area_b * v, sides[1])
-        if locked:
-            acceleration = 0.0
-        else:
-            drive = y[1] * area_a - y[7] * area_b - p_a * (area_a - area_b) - gravity
-            friction = (load.coulomb_friction * math.tanh(v / stiction_velocity)
-                        + load.viscous_friction * v)
-            acceleration = (drive - friction) / load.moving_mass
-        supply = alpha[4] if u > 0 else beta[4]
-        return [alpha[0], alpha[1], alpha[2], alpha[3], v, acceleration,
-                beta[0], beta[1], beta[2], beta[3], supply]
-
-    def breakaway(direction):
-        def event(t, y, u, locked):
-            drive = y[1] * area_a - y[7] * area_b - p_a * (area_a - area_b) - gravity
-            return direction * drive - load.coulomb_friction
-        event.terminal = True
-        event.direction = 1
-        return event
-
-    def reach(level, direction):
-        def event(t, y, u, locked):
-            return y[4] - level
-        event.terminal = True
-        event.direction = direction
-        return event
-
-    scale = np.array([t_a, supply_pressure, t_a, supply_pressure, stroke, 1.0, t_a,
-                      supply_pressure, t_a, supply_pressure, 1e-3])
-    atol = rtol * scale
-
-    def integrate(y, t, duration, u, locked, events=None):
-        solution = solve_ivp(rhs, (t, t + duration), y, method=method, rtol=rtol, atol=atol,
-                             args=(u, locked), events=events)
-        return solution.y[:, -1].copy(), solution.t[-1]
-
-    y = np.array([t_a, p_a, t_a, p_a, 0.0, 0.0, t_a, supply_pressure, t_a, supply_pressure,
-                  0.0])
-    t = 0.0
-    masses = []
-    long = 30.0
-    for _ in range(cycles):
-        supply_start = y[10]
-        for u, direction, level, rest in ((1.0, 1.0, stroke, unit.work_cycle.dwell_time),
-                                          (0.0, -1.0, 0.0, unit.work_cycle.stop_time)):
-            y, t = integrate(y, t, long, u, True, [breakaway(direction)])
-            y, t = integrate(y, t, long, u, False, [reach(level, direction)])
-            y[4], y[5] = level, 0.0
-            y, t = integrate(y, t, rest, u, True)
-        masses.append(y[10] - supply_start)
-    return {"simulated_time": t, "supply_mass": masses, "rhs_calls": calls[0]}
+    ``tests/reference/paper_model.baseline_work_cycle``: same parameters and result.
+    """
+    return paper_model_module().baseline_work_cycle(unit, ambient, supply_pressure,
+                                                    supply_temperature, **options)
 
 
 def _model_speed(unit, ambient, supply_pressure, supply_temperature, block, simulated,

@@ -45,11 +45,7 @@ from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models import unit_kernel as kernel
 from pneumo_twin.models.parameters import ActuationUnit, Ambient
 from pneumo_twin.physics import chamber as chamber_physics
-from pneumo_twin.physics.components import directional_valve_way_flow, throttle_valve_flow
-from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
-from pneumo_twin.physics.piston import (FORCE_WINDOW_RAMP, STICTION_VELOCITY,
-                                        force_window_weight, friction_force, gravity_force,
-                                        pneumatic_force)
+from pneumo_twin.physics.piston import FORCE_WINDOW_RAMP, STICTION_VELOCITY, gravity_force
 from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP, check_valve_way
 
 __all__ = ["ActuationUnitModel", "BlockResult", "AirTotals", "Event", "ValveController",
@@ -409,11 +405,11 @@ class ActuationUnitModel:
         scales = np.empty(kernel.N_STATE)
         for slot, volume in zip((kernel.S_MASS_CHAMBER_ALPHA, kernel.S_MASS_PIPE_ALPHA,
                                  kernel.S_MASS_CHAMBER_BETA, kernel.S_MASS_PIPE_BETA), volumes):
-            scales[slot] = pressure * volume / (GAS_CONSTANT * temperature)
-            scales[slot + 1] = pressure * volume / (HEAT_CAPACITY_RATIO - 1.0)
+            scales[slot] = chamber_physics.stored_mass(pressure, volume, temperature)
+            scales[slot + 1] = chamber_physics.internal_energy(pressure, volume)
         scales[kernel.S_POSITION] = self.stroke
         scales[kernel.S_VELOCITY] = 1.0
-        total_mass = pressure * sum(volumes) / (GAS_CONSTANT * temperature)
+        total_mass = chamber_physics.stored_mass(pressure, sum(volumes), temperature)
         total_energy = pressure * sum(volumes)
         scales[kernel.Q_SUPPLY_ALPHA:kernel.Q_HEAT_ALPHA] = total_mass
         scales[kernel.Q_HEAT_ALPHA:kernel.N_STATE] = total_energy
@@ -692,113 +688,6 @@ class ActuationUnitModel:
             self._sample_interval = float(output_interval)
         rows = int(duration / output_interval) + 3
         return np.empty((rows, kernel.N_SAMPLE_COLUMNS))
-
-    # -- the paper's equations, for reference and tests -----------------------------------
-
-    def rhs(self, y, valve_command, supply_pressure, supply_temperature, contact=0):
-        """dy/dt of the paper's state (Eq. 17-24), evaluated with the physics functions.
-
-        Parameters
-        ----------
-        y : array_like
-            y of Eq. 16 (T [K], p absolute [Pa], x [m], v [m/s]).
-        valve_command : float
-            u [-].
-        supply_pressure : float
-            p_s, absolute [Pa].
-        supply_temperature : float
-            T_s [K].
-        contact : int
-            -1 or +1 for a piston resting on an end-stop (x and v frozen), 0 free.
-
-        Returns
-        -------
-        ndarray
-            dy/dt [K/s, Pa/s, m/s, m/s^2].
-
-        Notes
-        -----
-        Independent of the compiled (mass, internal energy) form that ``advance`` integrates;
-        the two agree through dT/dt = (dU/dt - c_v T dm/dt) / (c_v m) and
-        dp/dt = ((gamma - 1) dU/dt - p dV/dt) / V.
-        """
-        unit, ambient, parameters = self.unit, self.ambient, self.parameters
-        (temperature_ca, pressure_ca, temperature_pa, pressure_pa, position, velocity,
-         temperature_cb, pressure_cb, temperature_pb, pressure_pb) = map(float, y)
-        if contact:
-            velocity = 0.0
-        cylinder = unit.cylinder
-        volume_alpha, volume_beta = chamber_physics.chamber_volumes(
-            position, cylinder.area_alpha, cylinder.area_beta, cylinder.dead_volume_alpha,
-            cylinder.dead_volume_beta, cylinder.max_stroke)
-        rate_alpha, rate_beta = chamber_physics.chamber_volume_rates(
-            velocity, cylinder.area_alpha, cylinder.area_beta)
-        forward = valve_command > 0.0
-        heat_mode = unit.heat_exchange.mode
-        coefficient = unit.heat_exchange.heat_transfer_coefficient
-        gap = self.laminar_ratio_gap
-        result = np.zeros(10)
-        sides = (
-            (0, unit.throttle_alpha, unit.pipe_alpha, forward, temperature_ca, pressure_ca,
-             temperature_pa, pressure_pa, volume_alpha, rate_alpha),
-            (6, unit.throttle_beta, unit.pipe_beta, not forward, temperature_cb, pressure_cb,
-             temperature_pb, pressure_pb, volume_beta, rate_beta),
-        )
-        for (offset, throttle, pipe, supplied, temperature_c, pressure_c, temperature_p,
-             pressure_p, volume_c, rate_c) in sides:
-            check, orifice = throttle.check_valve, throttle.orifice
-            throttle_flow, throttle_temperature = throttle_valve_flow(
-                pressure_p, temperature_p, pressure_c, temperature_c,
-                (check.sonic_conductance, check.critical_pressure_ratio, check.subsonic_index,
-                 check.cracking_pressure),
-                (orifice.sonic_conductance, orifice.critical_pressure_ratio,
-                 orifice.subsonic_index), gap)
-            valve = unit.directional_valve
-            valve_flow, valve_temperature = directional_valve_way_flow(
-                supplied, supply_pressure, supply_temperature, pressure_p, temperature_p,
-                ambient.pressure, ambient.temperature, valve.sonic_conductance,
-                valve.critical_pressure_ratio, valve.subsonic_index, gap)
-            if heat_mode == "isothermal":
-                result[offset] = 0.0
-                result[offset + 1] = chamber_physics.isothermal_pressure_rate(
-                    pressure_c, volume_c, rate_c, temperature_c, throttle_flow)
-                result[offset + 2] = 0.0
-                result[offset + 3] = chamber_physics.isothermal_pressure_rate(
-                    pressure_p, pipe.volume, 0.0, temperature_p, valve_flow - throttle_flow)
-                continue
-            heat_chamber = heat_pipe = 0.0
-            if heat_mode == "convective":
-                heat_chamber = chamber_physics.convective_heat_rate(
-                    coefficient, chamber_physics.chamber_wall_area(volume_c, cylinder.bore),
-                    ambient.temperature, temperature_c)
-                heat_pipe = chamber_physics.convective_heat_rate(
-                    coefficient, chamber_physics.pipe_wall_area(pipe.length,
-                                                                pipe.inner_diameter),
-                    ambient.temperature, temperature_p)
-            result[offset] = chamber_physics.chamber_temperature_rate(
-                temperature_c, pressure_c, volume_c, rate_c, throttle_flow,
-                throttle_temperature, heat_chamber)
-            result[offset + 1] = chamber_physics.chamber_pressure_rate(
-                pressure_c, volume_c, rate_c, throttle_flow, throttle_temperature, heat_chamber)
-            result[offset + 2] = chamber_physics.pipe_temperature_rate(
-                temperature_p, pressure_p, pipe.volume, valve_flow, valve_temperature,
-                throttle_flow, throttle_temperature, heat_pipe)
-            result[offset + 3] = chamber_physics.pipe_pressure_rate(
-                pipe.volume, valve_flow, valve_temperature, throttle_flow,
-                throttle_temperature, heat_pipe)
-        if not contact:
-            external = float(parameters[kernel.P_GRAVITY_FORCE])
-            for force, start, end, phase in self.windows:
-                if phase == 0.0 or (phase == 1.0) == forward:
-                    external += force * force_window_weight(position, start, end, self.stroke,
-                                                            self.force_window_ramp)
-            drive = pneumatic_force(pressure_ca, pressure_cb, cylinder.area_alpha,
-                                    cylinder.area_beta, ambient.pressure) - external
-            friction = friction_force(velocity, unit.load.coulomb_friction,
-                                      unit.load.viscous_friction, self.stiction_velocity)
-            result[4] = velocity
-            result[5] = (drive - friction) / unit.load.moving_mass
-        return result
 
 
 def _check_positive(name, value, unit):

@@ -36,12 +36,16 @@ import math
 import numpy as np
 from numba import njit
 
-from pneumo_twin.physics.chamber import _chamber_wall_area
+from pneumo_twin.physics.chamber import (_chamber_volume_rates, _chamber_volumes,
+                                         _chamber_wall_area,
+                                         _convective_heat_rate, _internal_energy,
+                                         _internal_energy_rate, _pressure_from_internal_energy,
+                                         _stored_mass, _temperature_from_internal_energy)
 from pneumo_twin.physics.components import (_directional_way_flow, _line_coupled_supply_flow,
                                             _throttle_valve_flow)
-from pneumo_twin.physics.constants import (GAS_CONSTANT, HEAT_CAPACITY_RATIO,
-                                           ISOBARIC_HEAT_CAPACITY, ISOCHORIC_HEAT_CAPACITY)
-from pneumo_twin.physics.piston import _force_window_weight, _friction_force
+from pneumo_twin.physics.constants import ISOBARIC_HEAT_CAPACITY, ISOCHORIC_HEAT_CAPACITY
+from pneumo_twin.physics.piston import (_force_window_weight, _friction_force,
+                                        _piston_acceleration, _pneumatic_force)
 
 __all__ = ["unit_rhs", "advance_kernel", "interpolate_state", "rewind", "paper_state",
            "conservative_state", "driving_force"]
@@ -176,7 +180,6 @@ _C41 = 1.0
 _C42 = -1.0
 _C43 = -8.0 / 3.0
 
-_GM1 = HEAT_CAPACITY_RATIO - 1.0
 _CV = ISOCHORIC_HEAT_CAPACITY
 _CP = ISOBARIC_HEAT_CAPACITY
 
@@ -188,10 +191,10 @@ def _side_rates(mass_chamber, energy_chamber, mass_pipe, energy_pipe, chamber_vo
     gap = parameters[P_LAMINAR_RATIO_GAP]
     ambient_pressure = parameters[P_AMBIENT_PRESSURE]
     ambient_temperature = parameters[P_AMBIENT_TEMPERATURE]
-    chamber_pressure = _GM1 * energy_chamber / chamber_volume
-    chamber_temperature = energy_chamber / (_CV * mass_chamber)
-    pipe_pressure = _GM1 * energy_pipe / pipe_volume
-    pipe_temperature = energy_pipe / (_CV * mass_pipe)
+    chamber_pressure = _pressure_from_internal_energy(energy_chamber, chamber_volume)
+    chamber_temperature = _temperature_from_internal_energy(energy_chamber, mass_chamber)
+    pipe_pressure = _pressure_from_internal_energy(energy_pipe, pipe_volume)
+    pipe_temperature = _temperature_from_internal_energy(energy_pipe, mass_pipe)
     throttle_flow, throttle_temperature = _throttle_valve_flow(
         pipe_pressure, pipe_temperature, chamber_pressure, chamber_temperature,
         parameters[check], parameters[check + 1], parameters[check + 2], parameters[check + 3],
@@ -209,27 +212,32 @@ def _side_rates(mass_chamber, energy_chamber, mass_pipe, energy_pipe, chamber_vo
             parameters[P_VALVE], parameters[P_VALVE + 1], parameters[P_VALVE + 2], gap)
     chamber_mass_rate = throttle_flow
     pipe_mass_rate = valve_flow - throttle_flow
+    # Enthalpy carried in, c_p T q per port (the pipe's throttle port carries it out).
     chamber_enthalpy = _CP * throttle_temperature * throttle_flow
     pipe_enthalpy = _CP * valve_temperature * valve_flow - chamber_enthalpy
     heat_mode = parameters[P_HEAT_MODE]
     if heat_mode == HEAT_ISOTHERMAL:
+        # U = c_v m T with T held: dU/dt = c_v T dm/dt, and the first law gives the heat.
         held = parameters[P_HELD_TEMPERATURE]
         chamber_energy_rate = _CV * held * chamber_mass_rate
         pipe_energy_rate = _CV * held * pipe_mass_rate
-        chamber_heat = (chamber_energy_rate - chamber_enthalpy
-                        + chamber_pressure * chamber_volume_rate)
-        pipe_heat = pipe_energy_rate - pipe_enthalpy
+        chamber_heat = chamber_energy_rate - _internal_energy_rate(
+            0.0, chamber_enthalpy, chamber_pressure, chamber_volume_rate)
+        pipe_heat = pipe_energy_rate - _internal_energy_rate(0.0, pipe_enthalpy, pipe_pressure,
+                                                             0.0)
     else:
         chamber_heat = 0.0
         pipe_heat = 0.0
         if heat_mode == HEAT_CONVECTIVE:
             coefficient = parameters[P_HEAT_TRANSFER_COEFFICIENT]
-            chamber_heat = (coefficient * _chamber_wall_area(chamber_volume, parameters[P_BORE])
-                            * (ambient_temperature - chamber_temperature))
-            pipe_heat = coefficient * pipe_wall_area * (ambient_temperature - pipe_temperature)
-        chamber_energy_rate = (chamber_heat + chamber_enthalpy
-                               - chamber_pressure * chamber_volume_rate)
-        pipe_energy_rate = pipe_heat + pipe_enthalpy
+            chamber_heat = _convective_heat_rate(
+                coefficient, _chamber_wall_area(chamber_volume, parameters[P_BORE]),
+                ambient_temperature, chamber_temperature)
+            pipe_heat = _convective_heat_rate(coefficient, pipe_wall_area, ambient_temperature,
+                                              pipe_temperature)
+        chamber_energy_rate = _internal_energy_rate(chamber_heat, chamber_enthalpy,
+                                                    chamber_pressure, chamber_volume_rate)
+        pipe_energy_rate = _internal_energy_rate(pipe_heat, pipe_enthalpy, pipe_pressure, 0.0)
     return (chamber_mass_rate, chamber_energy_rate, pipe_mass_rate, pipe_energy_rate,
             valve_flow, throttle_flow, chamber_heat + pipe_heat, chamber_pressure)
 
@@ -250,23 +258,25 @@ def _external_force(position, parameters, inputs, windows):
 
 @njit(cache=True)
 def _volumes(position, parameters):
-    volume_alpha = parameters[P_DEAD_VOLUME_ALPHA] + parameters[P_AREA_ALPHA] * position
-    volume_beta = (parameters[P_DEAD_VOLUME_BETA]
-                   + parameters[P_AREA_BETA] * (parameters[P_MAX_STROKE] - position))
-    return volume_alpha, volume_beta
+    return _chamber_volumes(position, parameters[P_AREA_ALPHA], parameters[P_AREA_BETA],
+                            parameters[P_DEAD_VOLUME_ALPHA], parameters[P_DEAD_VOLUME_BETA],
+                            parameters[P_MAX_STROKE])
+
+
+@njit(cache=True)
+def _driving_force(pressure_alpha, pressure_beta, position, parameters, inputs, windows):
+    pneumatic = _pneumatic_force(pressure_alpha, pressure_beta, parameters[P_AREA_ALPHA],
+                                 parameters[P_AREA_BETA], parameters[P_AMBIENT_PRESSURE])
+    return pneumatic - _external_force(position, parameters, inputs, windows)
 
 
 @njit(cache=True)
 def driving_force(y, parameters, inputs, mode, windows):
     """Pressure force minus external force on the piston, positive forward [N]."""
     volume_alpha, volume_beta = _volumes(y[S_POSITION], parameters)
-    pressure_alpha = _GM1 * y[S_ENERGY_CHAMBER_ALPHA] / volume_alpha
-    pressure_beta = _GM1 * y[S_ENERGY_CHAMBER_BETA] / volume_beta
-    area_alpha = parameters[P_AREA_ALPHA]
-    area_beta = parameters[P_AREA_BETA]
-    pneumatic = (pressure_alpha * area_alpha - pressure_beta * area_beta
-                 - parameters[P_AMBIENT_PRESSURE] * (area_alpha - area_beta))
-    return pneumatic - _external_force(y[S_POSITION], parameters, inputs, windows)
+    return _driving_force(_pressure_from_internal_energy(y[S_ENERGY_CHAMBER_ALPHA], volume_alpha),
+                          _pressure_from_internal_energy(y[S_ENERGY_CHAMBER_BETA], volume_beta),
+                          y[S_POSITION], parameters, inputs, windows)
 
 
 @njit(cache=True)
@@ -286,10 +296,8 @@ def unit_rhs(y, parameters, inputs, mode, windows, dydt, flows):
     volume_alpha, volume_beta = _volumes(position, parameters)
     if volume_alpha <= 0.0 or volume_beta <= 0.0:
         return False
-    area_alpha = parameters[P_AREA_ALPHA]
-    area_beta = parameters[P_AREA_BETA]
-    volume_rate_alpha = area_alpha * velocity
-    volume_rate_beta = -area_beta * velocity
+    volume_rate_alpha, volume_rate_beta = _chamber_volume_rates(
+        velocity, parameters[P_AREA_ALPHA], parameters[P_AREA_BETA])
     forward = inputs[I_VALVE_COMMAND] > 0.0
     (mass_rate_ca, energy_rate_ca, mass_rate_pa, energy_rate_pa, valve_flow_alpha,
      throttle_flow_alpha, heat_alpha, pressure_alpha) = _side_rates(
@@ -315,14 +323,13 @@ def unit_rhs(y, parameters, inputs, mode, windows, dydt, flows):
         dydt[S_POSITION] = 0.0
         dydt[S_VELOCITY] = 0.0
     else:
-        pneumatic = (pressure_alpha * area_alpha - pressure_beta * area_beta
-                     - parameters[P_AMBIENT_PRESSURE] * (area_alpha - area_beta))
-        external = _external_force(position, parameters, inputs, windows)
+        drive = _driving_force(pressure_alpha, pressure_beta, position, parameters, inputs,
+                               windows)
         friction = _friction_force(velocity, parameters[P_COULOMB_FRICTION],
                                    parameters[P_VISCOUS_FRICTION],
                                    parameters[P_STICTION_VELOCITY])
         dydt[S_POSITION] = velocity
-        dydt[S_VELOCITY] = (pneumatic - external - friction) / parameters[P_MOVING_MASS]
+        dydt[S_VELOCITY] = _piston_acceleration(drive, friction, parameters[P_MOVING_MASS])
     if forward:
         dydt[Q_SUPPLY_ALPHA] = valve_flow_alpha
         dydt[Q_EXHAUST_ALPHA] = 0.0
@@ -352,16 +359,16 @@ def unit_rhs(y, parameters, inputs, mode, windows, dydt, flows):
 def paper_state(y, parameters, out):
     """Fill ``out`` (10) with y of Eq. 16: T_ca, p_ca, T_pa, p_pa, x, v, T_cb, p_cb, T_pb, p_pb."""
     volume_alpha, volume_beta = _volumes(y[S_POSITION], parameters)
-    out[0] = y[S_ENERGY_CHAMBER_ALPHA] / (_CV * y[S_MASS_CHAMBER_ALPHA])
-    out[1] = _GM1 * y[S_ENERGY_CHAMBER_ALPHA] / volume_alpha
-    out[2] = y[S_ENERGY_PIPE_ALPHA] / (_CV * y[S_MASS_PIPE_ALPHA])
-    out[3] = _GM1 * y[S_ENERGY_PIPE_ALPHA] / parameters[P_PIPE_VOLUME_ALPHA]
+    volumes = (volume_alpha, parameters[P_PIPE_VOLUME_ALPHA], volume_beta,
+               parameters[P_PIPE_VOLUME_BETA])
+    slots = (S_MASS_CHAMBER_ALPHA, S_MASS_PIPE_ALPHA, S_MASS_CHAMBER_BETA, S_MASS_PIPE_BETA)
+    paper_slots = (0, 2, 6, 8)
+    for k in range(4):
+        mass, energy = y[slots[k]], y[slots[k] + 1]
+        out[paper_slots[k]] = _temperature_from_internal_energy(energy, mass)
+        out[paper_slots[k] + 1] = _pressure_from_internal_energy(energy, volumes[k])
     out[4] = y[S_POSITION]
     out[5] = y[S_VELOCITY]
-    out[6] = y[S_ENERGY_CHAMBER_BETA] / (_CV * y[S_MASS_CHAMBER_BETA])
-    out[7] = _GM1 * y[S_ENERGY_CHAMBER_BETA] / volume_beta
-    out[8] = y[S_ENERGY_PIPE_BETA] / (_CV * y[S_MASS_PIPE_BETA])
-    out[9] = _GM1 * y[S_ENERGY_PIPE_BETA] / parameters[P_PIPE_VOLUME_BETA]
 
 
 @njit(cache=True)
@@ -375,8 +382,8 @@ def conservative_state(paper, parameters, y):
     for k in range(4):
         temperature = paper[paper_slots[k]]
         pressure = paper[paper_slots[k] + 1]
-        y[slots[k]] = pressure * volumes[k] / (GAS_CONSTANT * temperature)
-        y[slots[k] + 1] = pressure * volumes[k] / _GM1
+        y[slots[k]] = _stored_mass(pressure, volumes[k], temperature)
+        y[slots[k] + 1] = _internal_energy(pressure, volumes[k])
     y[S_POSITION] = paper[4]
     y[S_VELOCITY] = paper[5]
 

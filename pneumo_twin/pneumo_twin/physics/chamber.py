@@ -453,6 +453,14 @@ def convective_heat_rate(heat_transfer_coefficient, wall_area, wall_temperature,
     return heat_transfer_coefficient * wall_area * (wall_temperature - gas_temperature)
 
 
+# Compiled twins of the same functions (the fluids pattern): the actuation-unit kernel calls
+# these, so each equation has one implementation.
+_chamber_volumes = njit(cache=True)(chamber_volumes)
+_chamber_volume_rates = njit(cache=True)(chamber_volume_rates)
 _chamber_wall_area = njit(cache=True)(chamber_wall_area)
+_stored_mass = njit(cache=True)(stored_mass)
+_internal_energy = njit(cache=True)(internal_energy)
+_pressure_from_internal_energy = njit(cache=True)(pressure_from_internal_energy)
+_temperature_from_internal_energy = njit(cache=True)(temperature_from_internal_energy)
 _convective_heat_rate = njit(cache=True)(convective_heat_rate)
 _internal_energy_rate = njit(cache=True)(internal_energy_rate)

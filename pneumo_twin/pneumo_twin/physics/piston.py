@@ -174,11 +174,9 @@ def end_stop_holds(driving_force, contact, coulomb_friction):
     return contact * driving_force >= -coulomb_friction
 
 
+# Compiled twins of the same functions (the fluids pattern), called by the actuation-unit
+# kernel; ``np.tanh`` compiles on scalars.
 _pneumatic_force = njit(cache=True)(pneumatic_force)
+_friction_force = njit(cache=True)(friction_force)
 _force_window_weight = njit(cache=True)(force_window_weight)
 _piston_acceleration = njit(cache=True)(piston_acceleration)
-
-
-@njit(cache=True)
-def _friction_force(velocity, coulomb_friction, viscous_friction, stiction_velocity):
-    return coulomb_friction * math.tanh(velocity / stiction_velocity) + viscous_friction * velocity
