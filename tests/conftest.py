@@ -16,7 +16,7 @@ from __future__ import annotations
 import importlib.util
 import os
 from pathlib import Path
-from typing import Callable
+from collections.abc import Callable
 
 import pytest
 
@@ -60,6 +60,11 @@ def ros_unavailable_reason() -> str | None:
 
 
 def pytest_configure(config: pytest.Config) -> None:
+    # numba checks a cached kernel against its own file only: drop the cache of physics/ and
+    # models/ when any of their sources changed, so plain pytest never runs stale kernels.
+    from pneumo_twin.warmup import clear_stale_kernel_cache
+
+    clear_stale_kernel_cache()
     os.environ["ROS_DOMAIN_ID"] = str(_session_domain_id())
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.pop("ROS_STATIC_PEERS", None)

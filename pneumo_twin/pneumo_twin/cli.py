@@ -19,12 +19,12 @@ import importlib
 import os
 import signal
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence, Union
 
 from pneumo_twin import __version__
 
-Target = Union[str, Callable]
+Target = str | Callable
 
 
 @dataclass(frozen=True)

@@ -78,7 +78,8 @@ def test_compiled_rhs_is_the_paper_model(unit_factory, ambient, heat, coefficien
         inputs[kernel.I_SUPPLY_TEMPERATURE] = generator.uniform(280.0, 310.0)
         inputs[kernel.I_EXTERNAL_FORCE] = generator.uniform(-80.0, 80.0) if loaded else 0.0
         # Z = a / A of a 4-8 mm supply pipe: 3e6 to 3e7 Pa s/kg.
-        inputs[kernel.I_SUPPLY_IMPEDANCE] = 10.0 ** generator.uniform(6.5, 7.5) if impedance else 0.0
+        if impedance:
+            inputs[kernel.I_SUPPLY_IMPEDANCE] = 10.0 ** generator.uniform(6.5, 7.5)
         contact = int(generator.integers(-1, 2))
         expected = reference.rates(paper, inputs[kernel.I_VALVE_COMMAND],
                                    inputs[kernel.I_SUPPLY_PRESSURE],

@@ -1,8 +1,8 @@
-"""The paper's actuation-unit model written out once, in the paper's own variables: the oracle.
+"""The paper's actuation-unit model written out once, in the paper's variables: the oracle.
 
-Offers: ``PaperModel`` (``rhs`` / ``rates``: dy/dt of Eq. 16 from Eq. 1 and 6-15), ``baseline_work_cycle``
-(work cycles integrated with ``scipy.integrate.solve_ivp``, phase by phase with terminal
-events), ``flow_function``, ``mass_flow``.
+Offers: ``PaperModel`` (``rhs`` / ``rates``: dy/dt of Eq. 16 from Eq. 1 and 6-15),
+``baseline_work_cycle`` (work cycles integrated with ``scipy.integrate.solve_ivp``, phase by
+phase with terminal events), ``flow_function``, ``mass_flow``.
 
 This module is deliberately independent of the code it checks: it imports no physics function
 and no compiled kernel, only the constants of :mod:`pneumo_twin.physics.constants` (a shared

@@ -14,7 +14,8 @@ from __future__ import annotations
 import array
 import importlib
 import math
-from typing import Any, Iterator
+from collections.abc import Iterator
+from typing import Any
 
 try:
     from rosidl_parser import definition as d

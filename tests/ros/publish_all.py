@@ -54,7 +54,8 @@ def main() -> int:
     rclpy.init()
     node = rclpy.create_node(f"pt_publish_all_{os.getpid()}")
     pubs = [
-        (node.create_publisher(message_class(t), topic_of(args.prefix, t), QOS), fill(message_class(t)))
+        (node.create_publisher(message_class(t), topic_of(args.prefix, t), QOS),
+         fill(message_class(t)))
         for t in args.types
     ]
     print("READY", flush=True)

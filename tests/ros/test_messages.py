@@ -61,7 +61,8 @@ def test_every_message_type_crosses_processes(ros_node, ros_spin, ros_env, msg_t
         helper.expect_line("MATCHED", timeout=DISCOVERY_TIMEOUT)
         wait_until(
             lambda: all(received.values()), DISCOVERY_TIMEOUT,
-            lambda: f"one message of each type; missing {[t for t, r in received.items() if not r]}",
+            lambda: "one message of each type; missing "
+                    f"{[t for t, r in received.items() if not r]}",
             spin=ros_spin,
         )
         assert helper.finish() == 0, helper.describe()

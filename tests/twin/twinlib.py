@@ -41,7 +41,7 @@ DISCOVERY_TIMEOUT = 10.0   # [s] for endpoints to match once the nodes are built
 def wait_ready(runner, timeout=START_TIMEOUT):
     """Wait until every child process printed READY (node built); fail after ``timeout``."""
     def ready():
-        for spec, child in runner.children:
+        for spec, _child in runner.children:
             try:
                 text = (runner.log_dir / f"{spec.name}.log").read_text(errors="replace")
             except OSError:

@@ -35,7 +35,8 @@ __all__ = ["METADATA_FILE", "FORMAT_VERSION", "INFINITE_NS", "qos_dict", "qos_di
 METADATA_FILE = "metadata.yaml"
 FORMAT_VERSION = 9
 INFINITE_NS = 2**63 - 1
-"""rmw's infinite duration (deadline, lifespan, lease) [ns]: written as 9223372036 s 854775807 ns."""
+"""rmw's infinite duration (deadline, lifespan, lease) [ns]: written as 9223372036 s 854775807
+ns."""
 
 _HISTORY = {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}
 _RELIABILITY = {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown",

@@ -99,7 +99,7 @@ def _share_file(type_name, suffix):
     return share / "msg" / f"{name}{suffix}"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _msg_text(type_name):
     path = _share_file(type_name, ".msg")
     try:
@@ -124,7 +124,7 @@ def _dependencies(text, package):
     return sorted(found)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def full_definition(type_name):
     """The ``ros2msg`` schema text of an installed message type.
 
@@ -162,7 +162,7 @@ def full_definition(type_name):
     return append(root, 0)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def type_description_hash(type_name):
     """The ROS 2 type hash (``RIHS01_<sha256>``) of an installed type, or ``""`` if unknown."""
     try:

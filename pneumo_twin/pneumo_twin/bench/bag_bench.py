@@ -7,7 +7,8 @@ One recorder process (``pneumo_twin.nodes.recorder``, as installed) records one 
 rate, in bursts every 5 ms from a tight loop, for ``duration`` seconds after the recorder
 matched. The publisher is reliable keep-all (a sample the transport loses is resent, never
 overwritten before it is acknowledged), the recorder runs with its default parameters
-(``queue_depth`` 10000, ``drain_period_s`` 0.01, zstd, flush every 1 s). Once the publisher has every message acknowledged, the recorder gets SIGTERM, closes
+(``queue_depth`` 10000, ``drain_period_s`` 0.01, zstd, flush every 1 s). Once the publisher
+has every message acknowledged, the recorder gets SIGTERM, closes
 its bag, and the bag is read back (every chunk CRC-checked): written = messages in the bag,
 dropped = sent - written. The rates step up (20k, 30k, 40k, 60k msg/s by default) until a run
 drops; the headline figures are those of the fastest run without drops.

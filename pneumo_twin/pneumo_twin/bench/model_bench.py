@@ -9,7 +9,8 @@ simulated second of ``ActuationUnitModel.advance`` running the work cycle on one
 (Eq. 1, 6-13, the same laminar regularisation) in the paper's variables with
 ``scipy.integrate.solve_ivp`` (BDF) and a plain Python right-hand side, phase by phase with
 terminal events, the way one would write it first: it is the test suite's oracle,
-``tests/reference/paper_model.py``, so the bench needs a source checkout. Numba's warm-up (compilation, or loading
+``tests/reference/paper_model.py``, so the bench needs a source checkout. Numba's warm-up
+(compilation, or loading
 its cache) is timed apart.
 
 Run as ``python -m pneumo_twin.bench.model_bench [--json]``.

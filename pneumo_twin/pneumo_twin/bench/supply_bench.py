@@ -271,10 +271,10 @@ def run(format="table", simulated_seconds=0.5, baseline_steps=400, repeats=5, fi
     done = 1
     for _ in range(repeats):
         draws = _draws(steps, dt, done)
-        kernel_s = min(kernel_s, _time(lambda: net.advance(steps, draws)))
+        kernel_s = min(kernel_s, _time(lambda d=draws: net.advance(steps, d)))
         done += steps
         base_draws = _draws(baseline_steps, dt)
-        baseline_s = min(baseline_s, _time(lambda: baseline.advance(base_draws)))
+        baseline_s = min(baseline_s, _time(lambda d=base_draws: baseline.advance(d)))
     cells = net.cell_count
     rtf = steps * dt / kernel_s
     base_rtf = baseline_steps * dt / baseline_s

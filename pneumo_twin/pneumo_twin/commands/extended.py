@@ -39,7 +39,7 @@ def _spacings(text):
     try:
         values = [float(part) for part in text.split(",") if part.strip()]
     except ValueError:
-        raise ValueError(f"--grid-spacings {text!r}: comma-separated cell widths in m")
+        raise ValueError(f"--grid-spacings {text!r}: comma-separated cell widths in m") from None
     return values
 
 

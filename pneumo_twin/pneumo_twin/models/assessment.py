@@ -212,7 +212,7 @@ def assess_machine_extended(plant, machine, specific_energy, *, cycles=EXTENDED_
     for unit, resolved in zip(machine.units, simulation.units):
         records = result.cycles[unit.name][1:int(cycles)]
 
-        def mean(name):
+        def mean(name, records=records):
             return float(np.mean([getattr(record, name) for record in records]))
         out.append(_assessment(
             plant, machine, unit, resolved, specific_energy, model="extended",

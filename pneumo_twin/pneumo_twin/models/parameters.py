@@ -118,8 +118,9 @@ class ValveWay(ParameterSet):
     """One valve way characterised by ISO 6358 (paper Eq. 10-11)."""
 
     sonic_conductance: float | None = quantity(
-        "m^3/(s Pa)", gt=0, default=None, doc="sonic conductance C at ISO 6358 reference conditions; "
-        "a throttle orifice may leave it out when a velocity target sets it")
+        "m^3/(s Pa)", gt=0, default=None,
+        doc="sonic conductance C at ISO 6358 reference conditions; a throttle orifice may "
+        "leave it out when a velocity target sets it")
     critical_pressure_ratio: float = quantity("-", gt=0, lt=1, doc="critical pressure ratio b")
     subsonic_index: float = quantity("-", gt=0, le=1, default=0.5, doc="subsonic index m")
     cracking_pressure: float = quantity("Pa", ge=0, default=0.0, doc="cracking pressure dp_c")

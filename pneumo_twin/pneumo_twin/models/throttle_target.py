@@ -281,7 +281,7 @@ def resolve_velocity_targets(unit, ambient=None, *, supply_pressure=7.1e5,
             break
         check = simulate_work_cycle(
             unit, ambient, supply_pressure=supply_pressure, supply_temperature=supply_temperature,
-            output_interval=None, relative_tolerance=relative_tolerance, 
+            output_interval=None, relative_tolerance=relative_tolerance,
             orifice_in_parallel=orifice_in_parallel,
             **({} if laminar_ratio_gap is None else {"laminar_ratio_gap": laminar_ratio_gap}))
         errors = [check.max_forward_velocity / cycle.forward_velocity_target - 1.0,

@@ -382,7 +382,7 @@ def run_specs(specs, *, cache_dir=DEFAULT_CACHE_DIR, use_cache=True, workers=Non
     distinct = dict(zip(keys, specs))
     cache = None if cache_dir is None else Path(cache_dir)
     done, todo = {}, []
-    for key, spec in distinct.items():
+    for key in distinct:
         cached = (read_cache_entry(cache / f"{key}.json", code_version())
                   if (cache is not None and use_cache) else None)
         if cached is not None:
