@@ -47,6 +47,7 @@ from pneumo_twin.models.parameters import ActuationUnit, Ambient
 from pneumo_twin.physics import chamber as chamber_physics
 from pneumo_twin.physics.piston import FORCE_WINDOW_RAMP, STICTION_VELOCITY, gravity_force
 from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP, check_valve_way
+from pneumo_twin.validation import require_positive, require_range
 
 __all__ = ["ActuationUnitModel", "BlockResult", "AirTotals", "Event", "ValveController",
            "SAMPLE_COLUMNS", "STATE_NAMES", "EVENT_KINDS"]
@@ -309,15 +310,15 @@ class ActuationUnitModel:
                  force_window_ramp: float = FORCE_WINDOW_RAMP):
         self.unit = unit
         self.ambient = ambient if ambient is not None else Ambient()
-        _check_range("relative_tolerance", relative_tolerance, 0.0, 1e-2, "in (0, 0.01]")
-        _check_range("laminar_ratio_gap", laminar_ratio_gap, 0.0, 0.1, "in (0, 0.1]")
-        _check_range("stiction_velocity", stiction_velocity, 0.0, 1.0, "in (0, 1] m/s")
-        _check_range("max_step", max_step, 0.0, 1.0, "in (0, 1] s")
+        require_range("relative_tolerance", relative_tolerance, gt=0.0, le=1e-2, unit="-")
+        require_range("laminar_ratio_gap", laminar_ratio_gap, gt=0.0, le=0.1, unit="-")
+        require_range("stiction_velocity", stiction_velocity, gt=0.0, le=1.0, unit="m/s")
+        require_range("max_step", max_step, gt=0.0, le=1.0, unit="s")
         self.relative_tolerance = float(relative_tolerance)
         self.laminar_ratio_gap = float(laminar_ratio_gap)
         self.stiction_velocity = float(stiction_velocity)
         self.orifice_in_parallel = bool(orifice_in_parallel)
-        _check_range("force_window_ramp", force_window_ramp, 0.0, 0.1, "in (0, 0.1] m")
+        require_range("force_window_ramp", force_window_ramp, gt=0.0, le=0.1, unit="m")
         self.force_window_ramp = float(force_window_ramp)
         self.parameters = self._pack_parameters(max_step)
         self.windows = self._pack_windows()
@@ -482,8 +483,8 @@ class ActuationUnitModel:
         """
         supply_temperature = (self.ambient.temperature if supply_temperature is None
                               else supply_temperature)
-        _check_positive("supply_pressure", supply_pressure, "Pa")
-        _check_positive("supply_temperature", supply_temperature, "K")
+        require_positive("supply_pressure", supply_pressure, "Pa")
+        require_positive("supply_temperature", supply_temperature, "K")
         ambient_pressure, ambient_temperature = self.ambient.pressure, self.ambient.temperature
         forward = float(valve_command) > 0.0
         if state is None:
@@ -501,7 +502,7 @@ class ActuationUnitModel:
         if self.parameters[kernel.P_HEAT_MODE] == kernel.HEAT_ISOTHERMAL:
             paper[[0, 2, 6, 8]] = ambient_temperature
         for index in (0, 1, 2, 3, 6, 7, 8, 9):
-            _check_positive("state." + STATE_NAMES[index], paper[index], "K or Pa")
+            require_positive("state." + STATE_NAMES[index], paper[index], "K or Pa")
         contact = -1 if paper[4] <= 0.0 else (1 if paper[4] >= self.stroke else 0)
         if contact:
             paper[5] = 0.0
@@ -576,8 +577,8 @@ class ActuationUnitModel:
         """
         if not (math.isfinite(duration) and duration >= 0.0):
             raise DomainError("duration", duration, ">= 0 s")
-        _check_positive("supply_pressure", supply_pressure, "Pa")
-        _check_positive("supply_temperature", supply_temperature, "K")
+        require_positive("supply_pressure", supply_pressure, "Pa")
+        require_positive("supply_temperature", supply_temperature, "K")
         controller = None if _is_command_value(valve_command) else valve_command
         if controller is not None and not callable(getattr(controller, "command", None)):
             raise DomainError("valve_command", valve_command, "a number or a ValveController")
@@ -688,14 +689,3 @@ class ActuationUnitModel:
             self._sample_interval = float(output_interval)
         rows = int(duration / output_interval) + 3
         return np.empty((rows, kernel.N_SAMPLE_COLUMNS))
-
-
-def _check_positive(name, value, unit):
-    if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
-            and value > 0.0):
-        raise DomainError(name, value, f"> 0 {unit}")
-
-
-def _check_range(name, value, low_exclusive, high_inclusive, constraint):
-    if not (math.isfinite(value) and low_exclusive < value <= high_inclusive):
-        raise DomainError(name, value, constraint)

@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.validation import as_scalar_or_array, require_positive
 from pneumo_twin.physics.constants import (GAS_CONSTANT, STANDARD_AMBIENT_PRESSURE,
                                            STANDARD_AMBIENT_TEMPERATURE)
 
@@ -65,16 +66,8 @@ DEFAULT_DEGREE = 2
 """Default degree of the polynomials fitted to q_V1(p) and P_real(p) [-]."""
 
 
-def _scalar(value):
-    """A Python float for a 0-d result, the array otherwise."""
-    value = np.asarray(value, dtype=float)
-    return float(value) if value.ndim == 0 else value
-
-
-def _positive(name, value, unit):
-    if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
-        raise DomainError(name, value, f"> 0 {unit}")
-    return float(value)
+_scalar = as_scalar_or_array
+_positive = require_positive
 
 
 def inlet_density(inlet_pressure, inlet_temperature):

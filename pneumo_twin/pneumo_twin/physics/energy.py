@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.validation import as_scalar_or_array, require_positive
 from pneumo_twin.physics.constants import (GAS_CONSTANT, ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)
 
@@ -63,18 +64,8 @@ ACCOUNTINGS = ("supply_port", "chamber_beta_discharge")
 """Ways of counting the air mass of a cycle (``Plant.accounting``)."""
 
 
-def _scalar(value):
-    """A Python float for a 0-d result, the array otherwise."""
-    value = np.asarray(value, dtype=float)
-    return float(value) if value.ndim == 0 else value
-
-
-def _check(name, value, unit, *, allow_zero=False):
-    ok = isinstance(value, (int, float, np.floating)) and not isinstance(value, bool) \
-        and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-    if not ok:
-        raise DomainError(name, value, f"{'>=' if allow_zero else '>'} 0 {unit}")
-    return float(value)
+_scalar = as_scalar_or_array
+_check = require_positive
 
 
 def cycle_energy(specific_energy, air_mass):

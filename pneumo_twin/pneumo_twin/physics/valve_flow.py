@@ -41,6 +41,8 @@ import numpy as np
 from numba import njit
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.models.parameters import ValveWay
+from pneumo_twin.validation import as_scalar_or_array, require_parameter
 from pneumo_twin.physics.constants import (ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)
 
@@ -114,11 +116,17 @@ def check_valve_way(name, sonic_conductance, critical_pressure_ratio, subsonic_i
     sonic_conductance : float
         Sonic conductance C [m^3/(s Pa)], must be > 0.
     critical_pressure_ratio : float
-        Critical back-pressure ratio b [-], must be in [0, 1).
+        Critical back-pressure ratio b [-], must be in (0, 1).
     subsonic_index : float
         Subsonic index m [-], must be in (0, 1].
     cracking_pressure : float
         Cracking pressure dp_c [Pa], must be >= 0.
+
+    Notes
+    -----
+    The ranges are the ones of :class:`~pneumo_twin.models.parameters.ValveWay` (one source).
+    b > 0: every real restriction chokes at a finite pressure ratio (b = 0 would be a way
+    that never chokes above vacuum), and b < 1 leaves the subsonic branch of Eq. 11 a width.
 
     Raises
     ------
@@ -126,15 +134,11 @@ def check_valve_way(name, sonic_conductance, critical_pressure_ratio, subsonic_i
         Naming ``name.<coefficient>``, the value and its allowed range.
     """
     prefix = f"{name}." if name else ""
-    if not (np.isfinite(sonic_conductance) and sonic_conductance > 0.0):
-        raise DomainError(prefix + "sonic_conductance", sonic_conductance, "> 0 m^3/(s Pa)")
-    if not (np.isfinite(critical_pressure_ratio) and 0.0 <= critical_pressure_ratio < 1.0):
-        raise DomainError(prefix + "critical_pressure_ratio", critical_pressure_ratio,
-                          "in [0, 1)")
-    if not (np.isfinite(subsonic_index) and 0.0 < subsonic_index <= 1.0):
-        raise DomainError(prefix + "subsonic_index", subsonic_index, "in (0, 1]")
-    if not (np.isfinite(cracking_pressure) and cracking_pressure >= 0.0):
-        raise DomainError(prefix + "cracking_pressure", cracking_pressure, ">= 0 Pa")
+    for field_name, value in (("sonic_conductance", sonic_conductance),
+                              ("critical_pressure_ratio", critical_pressure_ratio),
+                              ("subsonic_index", subsonic_index),
+                              ("cracking_pressure", cracking_pressure)):
+        require_parameter(ValveWay, field_name, value, prefix + field_name)
 
 
 def _check_gap(laminar_ratio_gap):
@@ -151,8 +155,7 @@ _vector_flow_function = np.vectorize(_flow_function, otypes=[float])
 _vector_mass_flow = np.vectorize(_mass_flow, otypes=[float])
 
 
-def _scalar_or_array(result):
-    return float(result) if np.ndim(result) == 0 else result
+_scalar_or_array = as_scalar_or_array
 
 
 def flow_function_iso6358(upstream_pressure, downstream_pressure, critical_pressure_ratio,
