@@ -70,7 +70,7 @@ def test_extended_assessment_co_simulates_the_machine(plant, assessment):
     extended = assess_plant(plant)          # auto: the default machine has the extended supply
     simulated = simulate_machine(plant, cycles=EXTENDED_CYCLES)
     for ours, constant in zip(extended.units, assessment.units):
-        assert (ours.model, constant.model) == ("extended", "dtva")
+        assert (ours.model, constant.model) == ("extended", "ideal")
         # the steady-state method knows nothing of the supply dynamics
         assert ours.steady_state_energy == constant.steady_state_energy
         assert ours.time_ratio == constant.time_ratio

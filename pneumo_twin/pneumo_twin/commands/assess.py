@@ -28,9 +28,10 @@ def add_arguments(parser):
     parser.add_argument("--format", choices=("table", "json", "csv"), default="table")
     parser.add_argument("--accounting", choices=("supply_port", "chamber_beta_discharge"),
                         help="override the plant's accounting of the air mass per cycle")
-    parser.add_argument("--model", choices=("auto", "dtva", "extended"), default="auto",
+    parser.add_argument("--model", choices=("auto", "ideal", "dtva", "extended"), default="auto",
                         help="supply model: each machine's supply_model (auto, the default), "
-                             "constant p_s (dtva), or the machine's regulator, pipes and "
+                             "constant p_s (ideal; dtva is an alias), or the machine's "
+                             "regulator, pipes and "
                              "vessel co-simulated (extended)")
 
 
@@ -79,7 +80,7 @@ def run(args):
 
 def _print_table(plant, result):
     models = {unit.machine: unit.model for unit in result.units}
-    described = {"dtva": "DTVA model (constant p_s)",
+    described = {"ideal": "DTVA model (constant p_s)",
                  "extended": "extended supply (regulator, pipes, vessel co-simulated)"}
     print(f"plant {plant.name}: e_m = {result.specific_energy / 1e3:.1f} kJ/kg at "
           f"p_d = {result.distribution_pressure / 1e5:.2f} bar abs; accounting "

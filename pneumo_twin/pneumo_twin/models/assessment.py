@@ -11,8 +11,9 @@ MODELS, EXTENDED_CYCLES.
 
 Notes
 -----
-Two supply models (``MODELS``). ``dtva``: each unit alone at the machine's constant p_s (the
-paper's DTVA model, Section 3). ``extended``: the whole machine co-simulated with its
+Two supply models (``MODELS``), named as ``Machine.supply_model``. ``ideal``: each unit alone
+at the machine's constant p_s (the paper's DTVA model, Section 3; ``dtva`` is accepted as an
+alias). ``extended``: the whole machine co-simulated with its
 regulator, pipes and vessel (Section 4.2, :mod:`pneumo_twin.models.machine`, line coupling),
 so its units share and disturb one supply; the air mass of a unit is the mean over its cycles
 after the first (``EXTENDED_CYCLES``: units with different periods never repeat exactly).
@@ -33,11 +34,14 @@ from pneumo_twin.physics.energy import (EnergyProjection, cycle_energy, energy_r
                                         unit_time_ratio)
 
 __all__ = ["UnitAssessment", "PlantAssessment", "assess_unit", "assess_machine_extended",
-           "assess_plant", "MODELS", "EXTENDED_CYCLES"]
+           "assess_plant", "MODELS", "MODEL_ALIASES", "EXTENDED_CYCLES"]
 
-MODELS = ("auto", "dtva", "extended")
+MODELS = ("auto", "ideal", "extended")
 """Supply models of the assessment: each machine's own, constant p_s, or the Section 4.2
 supply."""
+
+MODEL_ALIASES = {"dtva": "ideal"}
+"""Older spellings of ``MODELS`` entries still accepted (``assess --model dtva``)."""
 
 EXTENDED_CYCLES = 4
 """Cycles of every unit in an extended assessment; the first (from rest) is not counted."""
@@ -73,7 +77,7 @@ class UnitAssessment:
     beta_orifice_conductance: float
     supply_pressure: float
     projection: EnergyProjection = field(repr=False)
-    model: str = "dtva"
+    model: str = "ideal"
 
     def as_dict(self):
         """The figures keyed ``name_unit`` (the ``pneumo-twin assess`` JSON keys)."""
@@ -168,7 +172,7 @@ def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
 
     result = simulate(unit, plant.ambient, machine.supply_pressure, machine.supply_temperature)
     return _assessment(
-        plant, machine, unit, result.unit, specific_energy, model="dtva",
+        plant, machine, unit, result.unit, specific_energy, model="ideal",
         supply_port_mass=result.supply_mass, chamber_mass=result.chamber_beta_discharged_mass,
         period=result.period, forward_motion_time=result.forward_motion_time,
         backward_motion_time=result.backward_motion_time,
@@ -262,8 +266,9 @@ def assess_plant(plant, *, progress=None, model="auto"):
     progress : callable, optional
         ``progress(done, total, label)`` called before each unit (each extended machine) and
         at the end.
-    model : {"auto", "dtva", "extended"}
-        Supply model (``MODELS``); ``auto``: each machine's ``supply_model``.
+    model : {"auto", "ideal", "extended"}
+        Supply model (``MODELS``; ``"dtva"`` is an alias of ``"ideal"``); ``auto``: each
+        machine's ``supply_model``.
 
     Returns
     -------
@@ -274,6 +279,7 @@ def assess_plant(plant, *, progress=None, model="auto"):
     DomainError, RecordError
         When the compressor's record cannot be analysed or p_d lies outside its range.
     """
+    model = MODEL_ALIASES.get(model, model)
     if model not in MODELS:
         raise DomainError("model", model, "one of " + ", ".join(MODELS))
     specific_energy = plant_specific_energy(plant)
