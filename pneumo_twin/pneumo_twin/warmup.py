@@ -11,9 +11,10 @@ file of the kernels' packages with the one stored beside the cache, and clears t
 those packages when it differs (``clear_stale_kernel_cache``).
 """
 
-import hashlib
 import time
 from pathlib import Path
+
+from pneumo_twin.files import source_digest
 
 __all__ = ["warm_up", "clear_stale_kernel_cache", "KERNEL_PACKAGES"]
 
@@ -24,12 +25,10 @@ _STAMP = "numba-sources.sha256"
 
 
 def _sources_digest(root):
-    digest = hashlib.sha256()
-    for package in KERNEL_PACKAGES:
-        for path in sorted((root / package).glob("*.py")):
-            digest.update(f"{package}/{path.name}\0".encode())
-            digest.update(path.read_bytes())
-    return digest.hexdigest()
+    # Subpackages included (rglob): a kernel module split into a package stays covered.
+    names = [path.relative_to(root).as_posix() for package in KERNEL_PACKAGES
+             for path in sorted((root / package).rglob("*.py"))]
+    return source_digest(root, names)
 
 
 def clear_stale_kernel_cache(root=None):
@@ -53,18 +52,28 @@ def clear_stale_kernel_cache(root=None):
     removed = 0
     for package in KERNEL_PACKAGES:
         for pattern in ("*.nbi", "*.nbc"):
-            for path in (root / package / "__pycache__").glob(pattern):
-                path.unlink(missing_ok=True)
-                removed += 1
+            for path in (root / package).rglob(pattern):
+                if path.parent.name == "__pycache__":
+                    path.unlink(missing_ok=True)
+                    removed += 1
     stamp.parent.mkdir(exist_ok=True)
     stamp.write_text(digest + "\n")
     return removed
 
 
-def warm_up():
-    """Run the actuation-unit and supply-network kernels briefly; return the seconds taken."""
+def warm_up(*, supply=True, clear_stale=True):
+    """Run the actuation-unit and supply-network kernels briefly; return the seconds taken.
+
+    Parameters
+    ----------
+    supply : bool
+        Also the supply-network kernel (when the default plant's supply is extended).
+    clear_stale : bool
+        First clear a stale cache (``clear_stale_kernel_cache``); a worker of a process pool
+        passes False, its parent has done it.
+    """
     start = time.perf_counter()
-    cleared = clear_stale_kernel_cache()
+    cleared = clear_stale_kernel_cache() if clear_stale else 0
     if cleared:
         print(f"kernel sources changed: {cleared} numba cache files cleared", flush=True)
     from pneumo_twin.config import default_config_path, load_plant
@@ -82,7 +91,7 @@ def warm_up():
     controller = WorkCycleController(unit.work_cycle.dwell_time, unit.work_cycle.stop_time)
     model.advance(0.05, controller, machine.supply_pressure, machine.supply_temperature,
                   output_interval=1e-3)
-    if machine.supply_model == "extended":
+    if supply and machine.supply_model == "extended":
         supply = build_supply(machine, distribution_pressure=plant.distribution_pressure,
                               ambient=plant.ambient, grid_spacing=0.02, time_step=2e-5)
         supply.advance(100 * 2e-5, [0.0] * len(machine.units))

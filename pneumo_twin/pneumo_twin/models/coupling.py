@@ -37,6 +37,7 @@ import math
 import numpy as np
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.physics.lag import first_order_lag
 
 __all__ = ["COUPLINGS", "DEFAULT_COUPLING", "DEFAULT_COUPLING_INTERVAL",
            "DEFAULT_LINE_COUPLING_INTERVAL", "line_coupling_interval",
@@ -139,12 +140,9 @@ class SupplyFilter:
 
     def update(self, pressure, temperature, dt):
         """Feed an input held over ``dt`` [s]; return the filtered ``(pressure, temperature)``."""
-        if self.time_constant <= 0.0:
-            weight = 1.0
-        else:
-            weight = -math.expm1(-max(dt, 0.0) / self.time_constant)
-        self.pressure = self.pressure + weight * (pressure - self.pressure)
-        self.temperature = self.temperature + weight * (temperature - self.temperature)
+        self.pressure = first_order_lag(self.pressure, float(pressure), dt, self.time_constant)
+        self.temperature = first_order_lag(self.temperature, float(temperature), dt,
+                                           self.time_constant)
         return self.pressure, self.temperature
 
 

@@ -11,10 +11,11 @@ One module per phenomenon, each listing what it offers:
 - ``energy``: E_c (Eq. 31), the steady-state reference, E_r, tau_pbeta and t_r (Eq. 32-33);
 - ``pipe_line``: 1-D compressible pipe flow, MacCormack scheme (Section 4.2);
 - ``regulator``: relieving pressure regulator (Section 4.2);
-- ``vessel``: 0-D receiver (Section 4.2).
+- ``vessel``: 0-D receiver (Section 4.2);
+- ``lag``: the first-order lag (supply filter, regulator poppet).
 
 Nothing here imports rclpy or pneumo_msgs.
 """
 
 __all__ = ["constants", "valve_flow", "components", "chamber", "piston", "compressor",
-           "energy", "pipe_line", "regulator", "vessel"]
+           "energy", "pipe_line", "regulator", "vessel", "lag"]

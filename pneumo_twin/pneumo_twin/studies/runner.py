@@ -46,7 +46,6 @@ import hashlib
 import json
 import multiprocessing
 import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,8 +54,10 @@ import numpy as np
 
 from pneumo_twin import __version__
 from pneumo_twin.errors import DomainError, SimulationError
+from pneumo_twin.files import atomic_write_text, source_digest
 from pneumo_twin.models.parameters import ActuationUnit, Ambient
 from pneumo_twin.physics.constants import GAS_CONSTANT, ISO6358_REFERENCE_DENSITY
+from pneumo_twin.warmup import warm_up
 
 __all__ = ["SimulationSpec", "spec_key", "code_version", "simulate_spec", "RunStats",
            "run_specs", "process_pool", "DEFAULT_CACHE_DIR", "TRACE_COLUMNS"]
@@ -76,7 +77,8 @@ _TRACE_DECIMALS = {"time": 7, "position": 7, "velocity": 6, "chamber_pressure_al
 _CODE_FILES = ("models/actuation_unit.py", "models/unit_kernel.py", "models/work_cycle.py",
                "models/parameters.py", "models/throttle_target.py", "physics/chamber.py",
                "physics/components.py", "physics/constants.py", "physics/piston.py",
-               "physics/valve_flow.py", "physics/energy.py", "studies/runner.py")
+               "physics/valve_flow.py", "physics/energy.py", "studies/runner.py",
+               "validation.py")
 _code_version = None
 
 
@@ -124,12 +126,8 @@ def code_version():
     """``'<package version>+<12 hex digits>'``: the hash of the simulation's source files."""
     global _code_version
     if _code_version is None:
-        root = Path(__file__).resolve().parents[1]
-        digest = hashlib.sha256()
-        for name in _CODE_FILES:
-            digest.update(name.encode())
-            digest.update((root / name).read_bytes())
-        _code_version = f"{__version__}+{digest.hexdigest()[:12]}"
+        digest = source_digest(Path(__file__).resolve().parents[1], _CODE_FILES)
+        _code_version = f"{__version__}+{digest[:12]}"
     return _code_version
 
 
@@ -267,19 +265,8 @@ def _worker(spec, key=None, cache_path=None):
 
 
 def _warm_up():
-    """Load numba's compiled kernels (cache) with one short simulation."""
-    from pneumo_twin.models.parameters import (Cylinder, Load, Pipe, ThrottleValve, ValveWay,
-                                               WorkCycle)
-    way = ValveWay(sonic_conductance=1e-8, critical_pressure_ratio=0.3)
-    pipe = Pipe(length=0.1, inner_diameter=0.004)
-    unit = ActuationUnit(
-        name="warm-up", cylinder=Cylinder(bore=0.02, max_stroke=0.01, dead_volume_alpha=1e-6,
-                                          dead_volume_beta=1e-6),
-        load=Load(moving_mass=0.1), directional_valve=way,
-        throttle_alpha=ThrottleValve(check_valve=way, orifice=way),
-        throttle_beta=ThrottleValve(check_valve=way, orifice=way), pipe_alpha=pipe,
-        pipe_beta=pipe, work_cycle=WorkCycle(dwell_time=0.01, stop_time=0.01))
-    simulate_spec(SimulationSpec(unit, Ambient(), 6e5, 293.15, trace_interval=0.01))
+    """Load numba's compiled unit kernel (cache) in a worker: ``warmup.warm_up``."""
+    warm_up(supply=False, clear_stale=False)
 
 
 def _estimated_cost(spec):
@@ -314,17 +301,7 @@ def write_cache_entry(path, key, spec, result_text, version):
     path.parent.mkdir(parents=True, exist_ok=True)
     head = json.dumps({"key": key, "code_version": version, "spec": spec.canonical()},
                       separators=(",", ":"), default=str)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(head[:-1] + ',"result":' + result_text + "}")
-        os.replace(temporary, path)
-    except BaseException:
-        try:
-            os.unlink(temporary)
-        except OSError:
-            pass
-        raise
+    atomic_write_text(path, head[:-1] + ',"result":' + result_text + "}")
 
 
 def process_pool(workers=None):
