@@ -7,9 +7,9 @@ import pytest
 
 from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models.parameters import ForceWindow
-from pneumo_twin.models.work_cycle import (WorkCycleController, geometric_cycle_mass,
-                                           simulate_work_cycle)
+from pneumo_twin.models.work_cycle import WorkCycleController, simulate_work_cycle
 from pneumo_twin.physics.constants import GAS_CONSTANT
+from pneumo_twin.physics.energy import steady_state_air_mass
 
 
 def test_phases_follow_the_valve_command_and_the_cycle_is_periodic(unit_factory, ambient,
@@ -70,8 +70,8 @@ def test_long_dwell_and_stop_reach_the_geometric_full_discharge_mass(unit_factor
                                   + area * (cylinder.max_stroke - stroke)))
     pipes = 2 * (supply_pressure - ambient.pressure) * pipe_volume
     expected = (alpha + beta + pipes) / (GAS_CONSTANT * ambient.temperature)
-    assert geometric_cycle_mass(unit, ambient, supply_pressure) == pytest.approx(expected,
-                                                                                 rel=1e-12)
+    assert steady_state_air_mass(unit, supply_pressure, ambient.pressure,
+                                 ambient.temperature) == pytest.approx(expected, rel=1e-12)
     assert cycle.supply_mass == pytest.approx(expected, rel=0.01)
     # The chamber beta discharge is then the full-charge chamber mass minus its residue.
     discharge = (supply_pressure * (cylinder.dead_volume_beta + area * cylinder.max_stroke)
@@ -85,7 +85,8 @@ def test_a_short_dwell_consumes_less_than_the_geometric_mass(unit_factory, ambie
                                                              supply_pressure):
     cycle = simulate_work_cycle(unit_factory(end_stop_pct=20.0), ambient,
                                 supply_pressure=supply_pressure, output_interval=None)
-    assert cycle.supply_mass < 0.97 * geometric_cycle_mass(cycle.unit, ambient, supply_pressure)
+    assert cycle.supply_mass < 0.97 * steady_state_air_mass(
+        cycle.unit, supply_pressure, ambient.pressure, ambient.temperature)
 
 
 def test_isothermal_consumption_bounds_the_adiabatic_one(unit_factory, ambient,

@@ -7,8 +7,10 @@ Offers:
 - ``simulate_work_cycle``: run cycles through ``ActuationUnitModel.advance`` until the cycle is
   periodic and return the periodic one.
 - ``CycleResult``: its time histories, air masses, times and velocities.
-- ``geometric_cycle_mass``: the air mass of a full charge and full discharge of both sides,
-  the traditional steady-state estimate (the denominator of the paper's energy ratio E_r).
+
+The traditional steady-state air mass of a full charge and discharge of both sides (the
+denominator of the paper's energy ratio E_r) is
+:func:`pneumo_twin.physics.energy.steady_state_air_mass` with ``accounting="supply_port"``.
 
 Phase timing
 ------------
@@ -45,10 +47,9 @@ import numpy as np
 from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel, AirTotals
 from pneumo_twin.models.parameters import ActuationUnit, Ambient
-from pneumo_twin.physics.constants import GAS_CONSTANT
 from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP
 
-__all__ = ["WorkCycleController", "simulate_work_cycle", "CycleResult", "geometric_cycle_mass"]
+__all__ = ["WorkCycleController", "simulate_work_cycle", "CycleResult"]
 
 
 class WorkCycleController:
@@ -263,49 +264,6 @@ class CycleResult:
         """Supplied - exhausted - change of stored mass over the cycle [kg] (ideally 0)."""
         totals = self.totals
         return totals.supply_mass - totals.exhausted_mass - totals.stored_mass
-
-
-def geometric_cycle_mass(unit, ambient, supply_pressure, temperature=None):
-    """Air mass per cycle of a full charge and full discharge of both sides (isothermal).
-
-    Parameters
-    ----------
-    unit : ActuationUnit
-        Cylinder, pipes and configured stroke.
-    ambient : Ambient
-        Ambient pressure p_a, absolute [Pa], and temperature T_a [K].
-    supply_pressure : float
-        p_s, absolute [Pa].
-    temperature : float, optional
-        Temperature of all the air T [K]; T_a if omitted.
-
-    Returns
-    -------
-    float
-        ``sum_z [(p_s - p_a) V_pz + p_s V_cz,max - p_a V_cz,min] / (R T)`` [kg].
-
-    Notes
-    -----
-    Each side is filled from (p_a, V_cz,min) to (p_s, V_cz,max) while it is supplied and
-    emptied back while it exhausts, so the supply port delivers the difference of the stored
-    masses: chamber alpha spans V0_alpha (x = 0) to V0_alpha + A_alpha s, chamber beta spans
-    V0_beta + A_beta (s_max - s) (x = s) to V0_beta + A_beta s_max (x = 0). This is not
-    ``(p_s - p_a)(V_max + V_p) / (R T)``: the chamber is at p_a in its smallest volume.
-    """
-    temperature = ambient.temperature if temperature is None else temperature
-    cylinder = unit.cylinder
-    stroke = unit.stroke
-    ambient_pressure = ambient.pressure
-    alpha_min = cylinder.dead_volume_alpha
-    alpha_max = cylinder.dead_volume_alpha + cylinder.area_alpha * stroke
-    beta_min = cylinder.dead_volume_beta + cylinder.area_beta * (cylinder.max_stroke - stroke)
-    beta_max = cylinder.dead_volume_beta + cylinder.area_beta * cylinder.max_stroke
-    total = 0.0
-    for chamber_min, chamber_max, pipe in ((alpha_min, alpha_max, unit.pipe_alpha),
-                                           (beta_min, beta_max, unit.pipe_beta)):
-        total += ((supply_pressure - ambient_pressure) * pipe.volume
-                  + supply_pressure * chamber_max - ambient_pressure * chamber_min)
-    return total / (GAS_CONSTANT * temperature)
 
 
 def _normalised_state_change(current, previous, supply_pressure, ambient_temperature, stroke):

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.physics.chamber import chamber_volumes
 from pneumo_twin.validation import as_scalar_or_array, require_positive
 from pneumo_twin.physics.constants import (GAS_CONSTANT, ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)
@@ -278,33 +279,39 @@ def project_energy_for(cycle_energy, cycle_period, operation, tariff=None):
 
 
 def chamber_volume_alpha(cylinder, position):
-    """Volume of chamber alpha V_ca(x) = V_dead,alpha + A_alpha x [m^3].
+    """Volume of chamber alpha V_ca(x) = V_dead,alpha + A_alpha x [m^3] (Eq. 2-3 geometry).
 
-    The same law as :func:`pneumo_twin.physics.chamber.chamber_volumes`, restated here on a
-    ``Cylinder`` so that this module (and the commands importing it) need no numba.
+    :func:`pneumo_twin.physics.chamber.chamber_volumes` on a ``Cylinder``.
 
     Parameters
     ----------
     cylinder : Cylinder
-        Any object with ``dead_volume_alpha`` [m^3] and ``area_alpha`` [m^2].
+        Geometry: dead volumes [m^3], areas [m^2], ``max_stroke`` [m].
     position : float
         Piston position x [m] from the rear end-stop.
     """
-    return cylinder.dead_volume_alpha + cylinder.area_alpha * position
+    return _volumes_of(cylinder, position)[0]
 
 
 def chamber_volume_beta(cylinder, position):
     """Volume of chamber beta V_cb(x) = V_dead,beta + A_beta (s_max - x) [m^3].
 
+    :func:`pneumo_twin.physics.chamber.chamber_volumes` on a ``Cylinder``.
+
     Parameters
     ----------
     cylinder : Cylinder
-        Any object with ``dead_volume_beta`` [m^3] (the volume at x = s_max), ``area_beta``
-        [m^2] and ``max_stroke`` [m].
+        Geometry: dead volumes [m^3] (beta's at x = s_max), areas [m^2], ``max_stroke`` [m].
     position : float
         Piston position x [m] from the rear end-stop.
     """
-    return cylinder.dead_volume_beta + cylinder.area_beta * (cylinder.max_stroke - position)
+    return _volumes_of(cylinder, position)[1]
+
+
+def _volumes_of(cylinder, position):
+    return chamber_volumes(position, cylinder.area_alpha, cylinder.area_beta,
+                           cylinder.dead_volume_alpha, cylinder.dead_volume_beta,
+                           cylinder.max_stroke)
 
 
 def steady_state_side_mass(supply_pressure, ambient_pressure, full_volume, empty_volume,
