@@ -36,16 +36,16 @@ import math
 import numpy as np
 from numba import njit
 
-from pneumo_twin.physics.chamber import (_chamber_volume_rates, _chamber_volumes,
-                                         _chamber_wall_area,
-                                         _convective_heat_rate, _internal_energy,
-                                         _internal_energy_rate, _pressure_from_internal_energy,
-                                         _stored_mass, _temperature_from_internal_energy)
+from pneumo_twin.physics._compiled import (_chamber_volume_rates, _chamber_volumes,
+                                           _chamber_wall_area, _convective_heat_rate,
+                                           _force_window_weight, _friction_force,
+                                           _internal_energy, _internal_energy_rate,
+                                           _piston_acceleration, _pneumatic_force,
+                                           _pressure_from_internal_energy, _stored_mass,
+                                           _temperature_from_internal_energy)
 from pneumo_twin.physics.components import (_directional_way_flow, _line_coupled_supply_flow,
                                             _throttle_valve_flow)
 from pneumo_twin.physics.constants import ISOBARIC_HEAT_CAPACITY, ISOCHORIC_HEAT_CAPACITY
-from pneumo_twin.physics.piston import (_force_window_weight, _friction_force,
-                                        _piston_acceleration, _pneumatic_force)
 
 __all__ = ["unit_rhs", "advance_kernel", "interpolate_state", "rewind", "paper_state",
            "conservative_state", "driving_force"]

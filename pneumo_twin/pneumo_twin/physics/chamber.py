@@ -19,7 +19,8 @@ Notes
 -----
 Perfect gas, uniform state in each control volume, kinetic and potential energy of the air
 neglected (paper Section 2.2.2). Pressures are absolute [Pa]. Every function here is plain
-arithmetic on floats or numpy arrays; the ``_``-prefixed numba copies serve the compiled model.
+arithmetic on floats or numpy arrays, importable without numba; their compiled twins, for the
+actuation-unit kernel, are in :mod:`pneumo_twin.physics._compiled`.
 
 References
 ----------
@@ -27,8 +28,6 @@ The paper, Section 2.2.2 (Eq. 2-9) and 2.2.3 (Eq. 14-15).
 """
 
 import math
-
-from numba import njit
 
 from pneumo_twin.physics.constants import (GAS_CONSTANT, HEAT_CAPACITY_RATIO,
                                            ISOBARIC_HEAT_CAPACITY, ISOCHORIC_HEAT_CAPACITY)
@@ -451,16 +450,3 @@ def convective_heat_rate(heat_transfer_coefficient, wall_area, wall_temperature,
     convection, wall conduction and external convection.
     """
     return heat_transfer_coefficient * wall_area * (wall_temperature - gas_temperature)
-
-
-# Compiled twins of the same functions (the fluids pattern): the actuation-unit kernel calls
-# these, so each equation has one implementation.
-_chamber_volumes = njit(cache=True)(chamber_volumes)
-_chamber_volume_rates = njit(cache=True)(chamber_volume_rates)
-_chamber_wall_area = njit(cache=True)(chamber_wall_area)
-_stored_mass = njit(cache=True)(stored_mass)
-_internal_energy = njit(cache=True)(internal_energy)
-_pressure_from_internal_energy = njit(cache=True)(pressure_from_internal_energy)
-_temperature_from_internal_energy = njit(cache=True)(temperature_from_internal_energy)
-_convective_heat_rate = njit(cache=True)(convective_heat_rate)
-_internal_energy_rate = njit(cache=True)(internal_energy_rate)

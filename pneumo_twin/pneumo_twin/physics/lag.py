@@ -1,6 +1,6 @@
 """First-order lag: the exact step of ``tau dy/dt = y* - y`` with the input held.
 
-Offers: ``first_order_lag`` (and its compiled twin for kernels).
+Offers: ``first_order_lag`` (plain Python; a kernel takes ``numba.njit(first_order_lag)``).
 
 Used for the supply filter of the ROS twin (:class:`pneumo_twin.models.coupling.SupplyFilter`),
 and fit for the regulator poppet and any other lagged quantity: one formula, exact for an input
@@ -9,8 +9,6 @@ steps.
 """
 
 import math
-
-from numba import njit
 
 __all__ = ["first_order_lag"]
 
@@ -48,5 +46,3 @@ def first_order_lag(value, target, time_step, time_constant):
     weight = -math.expm1(-max(time_step, 0.0) / time_constant)
     return value + weight * (target - value)
 
-
-_first_order_lag = njit(cache=True)(first_order_lag)

@@ -26,7 +26,6 @@ over a short ramp, ``force_window_weight``.
 import math
 
 import numpy as np
-from numba import njit
 
 from pneumo_twin.physics.constants import STANDARD_GRAVITY
 
@@ -172,11 +171,3 @@ def end_stop_holds(driving_force, contact, coulomb_friction):
         True while the force pushes into the stop or pulls away by at most F_c.
     """
     return contact * driving_force >= -coulomb_friction
-
-
-# Compiled twins of the same functions (the fluids pattern), called by the actuation-unit
-# kernel; ``np.tanh`` compiles on scalars.
-_pneumatic_force = njit(cache=True)(pneumatic_force)
-_friction_force = njit(cache=True)(friction_force)
-_force_window_weight = njit(cache=True)(force_window_weight)
-_piston_acceleration = njit(cache=True)(piston_acceleration)
