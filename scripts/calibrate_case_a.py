@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Rerun the case-A calibration of the default plant (issue 4 item 8; docs/calibration.md).
+"""Rerun the case-A calibration of the default plant (docs/calibration.md).
 
 Fits the parameters the paper leaves open -- Coulomb friction F_c [N] and viscous friction c
 [N s/m], and with ``--with-mass`` the moving mass M [kg], shared by the three units -- so that

@@ -27,8 +27,8 @@ For every 0 < m <= 1 the blend is monotonic. The default ``delta = 1e-3`` is a p
 difference of 0.1 % of the upstream pressure (about 700 Pa at a 7.1 bar supply, 100 Pa at the
 exhaust), well inside the accuracy of a catalogue conductance; it changes the flow only during
 the last per mille of a pressure equalisation, where the mass still to flow is at most
-``delta p_up V / (R T)``. The tests show that the per-cycle air mass moves by less than 0.1 %
-when ``delta`` is reduced a hundredfold.
+``delta p_up V / (R T)``; its measured effect on the per-cycle air mass is in
+``docs/model.md`` ("Laminar branch of the flow function").
 
 References
 ----------
