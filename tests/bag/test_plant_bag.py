@@ -41,7 +41,7 @@ if str(TWIN_TESTS) not in sys.path:
 
 from twinlib import START_TIMEOUT, spin_until, wait_ready  # noqa: E402
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(150)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(150)]
 
 CYCLES = 5
 MACHINE = "machine_1"

@@ -14,7 +14,7 @@ import pytest
 from bagtools import (DISCOVERY_TIMEOUT, HERE, RosProcess, read_mcap, read_rosbags,
                       recorder_process, run_module, wait_until)
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(90)]
 
 SUFFIXES = ("state", "command", "draw")
 TYPES = {"state": "pneumo_msgs/msg/ActuatorState", "command": "pneumo_msgs/msg/ValveCommand",

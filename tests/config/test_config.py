@@ -168,6 +168,7 @@ CLI_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label,text,words", CLI_CASES, ids=[c[0] for c in CLI_CASES])
 def test_command_exits_nonzero_with_one_line_and_no_traceback(tmp_path, default_mapping,
                                                               label, text, words):
@@ -186,6 +187,7 @@ def test_command_exits_nonzero_with_one_line_and_no_traceback(tmp_path, default_
     assert len(lines) == 1 and words in lines[0] and str(path) in lines[0]
 
 
+@pytest.mark.slow
 def test_command_accepts_the_default_plant():
     result = subprocess.run([sys.executable, "-m", "pneumo_twin", "check"],
                             capture_output=True, text=True, timeout=60,
@@ -194,6 +196,7 @@ def test_command_accepts_the_default_plant():
     assert "3 actuation unit(s)" in result.stdout
 
 
+@pytest.mark.slow
 def test_missing_file_is_one_line(tmp_path):
     result = subprocess.run([sys.executable, "-m", "pneumo_twin", "check",
                              str(tmp_path / "nope.yaml")], capture_output=True, text=True,

@@ -63,6 +63,7 @@ def test_paper_accounting_counts_the_chamber_beta_discharge(plant, assessment):
         assert theirs.energy_ratio <= 1.0 + 1e-6
 
 
+@pytest.mark.slow
 def test_extended_assessment_co_simulates_the_machine(plant, assessment):
     from pneumo_twin.models.assessment import EXTENDED_CYCLES
     from pneumo_twin.models.machine import simulate_machine
@@ -94,6 +95,7 @@ def test_assessment_refuses_a_bad_model_or_an_incomplete_supply(plant):
         assess_plant(bare, model="extended")
 
 
+@pytest.mark.slow
 def test_assess_command_json_has_the_documented_keys():
     result = subprocess.run([sys.executable, "-m", "pneumo_twin", "assess", "--format", "json"],
                             capture_output=True, text=True, timeout=300,

@@ -52,6 +52,7 @@ def _flow_record(path, masses=(1.2e-3, 1.3e-3, 1.25e-3), period=1.0):
     return path
 
 
+@pytest.mark.slow
 def test_pspec_table_and_plot(tmp_path, capsys):
     png = tmp_path / "pspec.png"
     assert _run(pspec, [RECORD, "--plot", png]) == 0
@@ -156,6 +157,7 @@ def test_measure_errors_are_one_line(tmp_path, capsys):
     assert "line 4 (data row 3), column 'time_s'" in err
 
 
+@pytest.mark.slow
 def test_physics_and_models_import_without_ros_or_numba():
     code = ("import sys; sys.modules['rclpy'] = None; sys.modules['pneumo_msgs'] = None; "
             "import pneumo_twin.physics.compressor, pneumo_twin.physics.energy, "

@@ -208,6 +208,7 @@ def test_bad_parameters_raise_domain_errors_naming_them(unit_factory, ambient):
         ActuationUnitModel(unit, ambient, relative_tolerance=0.0)
 
 
+@pytest.mark.slow
 def test_physics_and_models_import_without_ros():
     code = ("import sys; sys.modules['rclpy'] = None; sys.modules['pneumo_msgs'] = None\n"
             "import pneumo_twin.physics.valve_flow, pneumo_twin.physics.components\n"

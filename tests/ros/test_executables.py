@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(120)]
 
 PACKAGE_DIR = Path(__file__).resolve().parents[2] / "pneumo_twin"
 HELP_TIMEOUT = 30.0

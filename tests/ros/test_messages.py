@@ -8,7 +8,7 @@ import pytest
 from msgfill import diff, fill, interface_types, is_default_scalar, leaves, message_class
 from rosproc import DISCOVERY_TIMEOUT, RosProcess, wait_until
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(90)]
 
 
 @pytest.fixture(scope="module")

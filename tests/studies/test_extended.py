@@ -49,6 +49,7 @@ def test_case_labels():
             extended.parse_case_label(bad)
 
 
+@pytest.mark.slow
 def test_ideal_supply_limit_reproduces_dtva(plant):
     """Short pipes and a stiff, large-conductance regulator: the extended model's per-cycle
     masses are the DTVA model's (constant p_s = the set pressure) within 1 %."""
@@ -85,6 +86,7 @@ def test_ideal_supply_limit_reproduces_dtva(plant):
     assert abs(row["extended_vs_dtva_pct"]) < 1.0
 
 
+@pytest.mark.slow
 def test_extended_model_conserves_mass(a331_record):
     record = a331_record
     inflow = record["regulator_inflow_total"]
@@ -117,6 +119,7 @@ def _run_command(argv, capsys):
     return code, capsys.readouterr()
 
 
+@pytest.mark.slow
 def test_command_json(tmp_path, capsys):
     code, captured = _run_command(
         ["--format", "json", "--cases", "A_331", "--grid-spacing", str(COARSE), "--output",
@@ -158,6 +161,7 @@ def test_command_bad_case_is_one_line(tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("pneumo-twin: error: case = 'A_931'")
 
 
+@pytest.mark.slow
 def test_grid_convergence(plant, tmp_path):
     """Coarser grids converge toward the finer one: the valve-inlet pressure error against the
     finest grid falls with the cell width, and the per-cycle masses stay within 0.5 %."""
@@ -174,6 +178,7 @@ def test_grid_convergence(plant, tmp_path):
     assert rows[0.04]["cells"] * 4 == rows[0.01]["cells"]
 
 
+@pytest.mark.slow
 def test_figures(plant, a331_record, tmp_path):
     from pneumo_twin.studies.paper_sweep import TRACE_INTERVAL, paper_specs
     from pneumo_twin.studies.runner import simulate_spec

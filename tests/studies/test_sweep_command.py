@@ -42,6 +42,7 @@ def test_csv_has_exactly_the_required_columns(tmp_path, capsys):
     assert "sweep: 9 work cycles, 9 distinct: 9 simulated, 0 from the cache" in err
 
 
+@pytest.mark.slow
 def test_table_format_and_figures(tmp_path, capsys):
     code, out, err = _run(["--case", "A", "--set", "2", "--workers", "1",
                            "--output", str(tmp_path / "out"),

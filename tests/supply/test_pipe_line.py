@@ -72,6 +72,7 @@ def _closed_network():
     return net
 
 
+@pytest.mark.slow
 def test_mass_is_conserved_in_a_closed_network_of_pipes_and_volumes():
     net = _closed_network()
     net.build()
@@ -86,6 +87,7 @@ def test_mass_is_conserved_in_a_closed_network_of_pipes_and_volumes():
     assert abs(end[0] - end[1]) < 0.2 * abs(start[0] - start[1])
 
 
+@pytest.mark.slow
 def test_steady_pipe_flow_matches_isothermal_darcy_weisbach():
     """p1^2 - p2^2 = G^2 R T (f L / D + 2 ln(p1 / p2)) for isothermal compressible flow in a
     pipe of constant f (Shapiro 1953, vol. 1 ch. 6; Crane TP-410 eq. 1-6)."""

@@ -35,6 +35,7 @@ def test_opening_follows_the_set_point_error():
         regulator_opening_update(0.0, 1.0, 1e-3, 0.0)
 
 
+@pytest.mark.slow
 def test_steady_outlet_pressure_is_inside_the_band_at_a_draw(machine):
     supply = SupplyNetwork(machine, distribution_pressure=DISTRIBUTION_PRESSURE, ambient=AMBIENT)
     draw = 0.015

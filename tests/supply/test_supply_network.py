@@ -50,6 +50,7 @@ def test_a_draw_lowers_the_inlet_pressure_of_its_unit_first(machine):
     assert abs(drop_b) < 0.01 * drop_a
 
 
+@pytest.mark.slow
 def test_pressure_falls_along_the_flow_path_under_a_steady_draw(machine):
     supply = _network(machine)
     supply.advance(1.0, [0.01, 0.0])
@@ -70,6 +71,7 @@ def _drop_at_a_steady_draw(machine, draw=0.01):
     return vessel_pressure, vessel_pressure - float(np.mean(block.valve_inlet_pressure[0]))
 
 
+@pytest.mark.slow
 def test_the_machine_sets_the_supply_pipes_friction_and_heat_exchange(machine, replace):
     drops = {}
     for friction, heat in (("none", "adiabatic"), ("blasius", "adiabatic"),

@@ -10,7 +10,7 @@ import pytest
 
 from pneumo_twin.config import default_config_path
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(120)]
 
 
 def _run(name, args, env):

@@ -11,7 +11,7 @@ import pytest
 
 from twinlib import actuator_status, diag_values, spin_until, start_plant
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(120)]
 
 COMPRESSOR = "pneumo_twin/plant/compressor"
 DISTRIBUTION = "pneumo_twin/machine_1/distribution"

@@ -10,7 +10,7 @@ import pytest
 
 from twinlib import DISCOVERY_TIMEOUT, wait_for_match
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(90)]
 
 
 def _actuator(env, machine_note):

@@ -31,6 +31,7 @@ def units(plant):
     return resolve_machine_units(plant.machines[0], plant.ambient)
 
 
+@pytest.mark.slow
 def test_mass_is_conserved_across_units_and_supply(plant, units):
     simulation = MachineCoSimulation(plant, plant.machines[0], units=units,
                                      supply_model="extended")
@@ -45,6 +46,7 @@ def test_mass_is_conserved_across_units_and_supply(plant, units):
             result.unit_supply_mass[name], rel=1e-12, abs=1e-15)
 
 
+@pytest.mark.slow
 def test_ideal_supply_reproduces_simulate_work_cycle(plant, units):
     machine = plant.machines[0]
     result = simulate_machine(plant, machine, cycles=3, supply_model="ideal", units=units)
@@ -63,6 +65,7 @@ def test_ideal_supply_reproduces_simulate_work_cycle(plant, units):
                                                          rel=5e-3)
 
 
+@pytest.mark.slow
 def test_extended_supply_cycles_and_energy(plant, units):
     machine = plant.machines[0]
     result = simulate_machine(plant, machine, cycles=2, units=units)
@@ -137,6 +140,7 @@ def test_models_import_without_rclpy():
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 
+@pytest.mark.slow
 def test_line_coupling_needs_no_filter_and_converges_with_the_block(plant, units):
     """The units see their supply pipe as wave pressure and impedance (p_s = p_w - Z q): the
     coupling is stable without any filter and the per-cycle masses converge as the block

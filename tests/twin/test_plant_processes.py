@@ -10,7 +10,7 @@ import pytest
 
 from twinlib import actuator_status, diag_values, spin_until, start_plant
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
 
 CYCLES = 5
 DROP_EVERY = 3          # unit_b publishes only two of every three SupplyDraw messages
