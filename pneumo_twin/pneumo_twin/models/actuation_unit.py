@@ -139,7 +139,7 @@ class AirTotals:
     stored_mass_pipe_beta: float
 
     @classmethod
-    def from_state(cls, time, state):
+    def from_state(cls, time: float, state: np.ndarray) -> AirTotals:
         """Totals from the 22-slot integrator state at ``time`` [s]."""
         quadratures = [float(value) for value in state[kernel.N_CORE:kernel.N_STATE]]
         return cls(float(time), *quadratures,
@@ -149,22 +149,22 @@ class AirTotals:
                    float(state[kernel.S_MASS_PIPE_BETA]))
 
     @property
-    def supply_mass(self):
+    def supply_mass(self) -> float:
         """Mass drawn through the supply port, both sides [kg]."""
         return self.supply_mass_alpha + self.supply_mass_beta
 
     @property
-    def exhausted_mass(self):
+    def exhausted_mass(self) -> float:
         """Mass exhausted, both sides [kg]."""
         return self.exhausted_mass_alpha + self.exhausted_mass_beta
 
     @property
-    def stored_mass(self):
+    def stored_mass(self) -> float:
         """Mass in the two chambers and the two pipes [kg]."""
         return (self.stored_mass_chamber_alpha + self.stored_mass_pipe_alpha
                 + self.stored_mass_chamber_beta + self.stored_mass_pipe_beta)
 
-    def since(self, earlier):
+    def since(self, earlier: AirTotals) -> AirTotals:
         """Changes from ``earlier`` to these totals, as an ``AirTotals`` of differences.
 
         ``time`` becomes the elapsed time [s]; ``stored_mass_*`` the change of stored mass.
@@ -229,7 +229,7 @@ class BlockResult:
     totals_end: AirTotals = field(repr=False)
     state: np.ndarray = field(repr=False)
 
-    def column(self, name):
+    def column(self, name: str) -> np.ndarray:
         """One sample column by its name in ``SAMPLE_COLUMNS`` (units there)."""
         return self.samples[:, SAMPLE_COLUMNS.index(name)]
 
@@ -239,12 +239,12 @@ class BlockResult:
         return self.samples[:, 0]
 
     @property
-    def change(self):
+    def change(self) -> AirTotals:
         """Totals accumulated during the block (``totals_end.since(totals_start)``)."""
         return self.totals_end.since(self.totals_start)
 
     @property
-    def supply_mass(self):
+    def supply_mass(self) -> float:
         """Mass drawn through the supply port during the block [kg]."""
         return self.change.supply_mass
 
@@ -419,7 +419,7 @@ class ActuationUnitModel:
     # -- state ----------------------------------------------------------------------------
 
     @property
-    def stroke(self):
+    def stroke(self) -> float:
         """Configured stroke s [m]."""
         return float(self.unit.stroke)
 
@@ -429,22 +429,22 @@ class ActuationUnitModel:
         return self._public_time
 
     @property
-    def state(self):
+    def state(self) -> np.ndarray:
         """y of Eq. 16 at ``time``: T [K], p absolute [Pa], x [m], v [m/s]."""
         return self._paper(self._state_at(self._public_time))
 
     @property
-    def totals(self):
+    def totals(self) -> AirTotals:
         """Cumulative ``AirTotals`` at ``time``."""
         return self._public_totals
 
     @property
-    def valve_command(self):
+    def valve_command(self) -> float:
         """The command u in force [-]."""
         return float(self._inputs[kernel.I_VALVE_COMMAND])
 
     @property
-    def contact(self):
+    def contact(self) -> int:
         """-1 resting on the rear end-stop, +1 on the forward one, 0 free [-]."""
         contact = kernel.interpolate_state(self._vectors, self._scalars, self._mode,
                                            self._mode_dense, self._public_time,
@@ -462,8 +462,9 @@ class ActuationUnitModel:
         kernel.paper_state(state, self.parameters, paper)
         return paper
 
-    def reset(self, *, time=0.0, valve_command=0.0, supply_pressure=7.1e5,
-              supply_temperature=None, state=None):
+    def reset(self, *, time: float = 0.0, valve_command: float = 0.0,
+              supply_pressure: float = 7.1e5, supply_temperature: float | None = None,
+              state: np.ndarray | None = None) -> None:
         """Put the unit at rest, or in a given state, and zero the totals.
 
         Parameters
@@ -536,8 +537,10 @@ class ActuationUnitModel:
 
     # -- stepping -------------------------------------------------------------------------
 
-    def advance(self, duration, valve_command, supply_pressure, supply_temperature,
-                output_interval=None, external_force=0.0, supply_impedance=0.0):
+    def advance(self, duration: float, valve_command: float | ValveController,
+                supply_pressure: float, supply_temperature: float,
+                output_interval: float | None = None, external_force: float = 0.0,
+                supply_impedance: float = 0.0) -> BlockResult:
         """Advance the model by one block with the given inputs.
 
         Parameters

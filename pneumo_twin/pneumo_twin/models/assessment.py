@@ -25,10 +25,12 @@ own cycle rate.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.measured import plant_specific_energy
+from pneumo_twin.models.parameters import ActuationUnit, Machine, Plant
 from pneumo_twin.physics.energy import (EnergyProjection, cycle_energy, energy_ratio,
                                         project_energy_for, steady_state_air_mass,
                                         unit_time_ratio)
@@ -79,7 +81,7 @@ class UnitAssessment:
     projection: EnergyProjection = field(repr=False)
     model: str = "ideal"
 
-    def as_dict(self):
+    def as_dict(self) -> dict:
         """The figures keyed ``name_unit`` (the ``pneumo-twin assess`` JSON keys)."""
         out = {
             "machine": self.machine, "unit": self.unit, "load_case": self.load_case,
@@ -119,7 +121,7 @@ class PlantAssessment:
     specific_energy: float
     distribution_pressure: float
 
-    def totals(self, machine=None):
+    def totals(self, machine: str | None = None) -> dict:
         """Sums over the units of ``machine`` (or the plant): per cycle [kg, J], per hour and
         per year [kWh], and cost per year when a tariff is configured."""
         units = [u for u in self.units if machine is None or u.machine == machine]
@@ -138,12 +140,13 @@ class PlantAssessment:
         return out
 
     @property
-    def machines(self):
+    def machines(self) -> list[str]:
         """Machine names in configuration order."""
         return list(dict.fromkeys(u.machine for u in self.units))
 
 
-def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
+def assess_unit(plant: Plant, machine: Machine, unit: ActuationUnit, specific_energy: float, *,
+                simulate: Callable | None = None) -> UnitAssessment:
     """Assess one unit of ``plant`` at the machine's constant supply pressure.
 
     Parameters
@@ -180,7 +183,8 @@ def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
         residual_beta_pressure=result.residual_chamber_pressure_beta)
 
 
-def assess_machine_extended(plant, machine, specific_energy, *, cycles=EXTENDED_CYCLES):
+def assess_machine_extended(plant: Plant, machine: Machine, specific_energy: float, *,
+                            cycles: int = EXTENDED_CYCLES) -> list[UnitAssessment]:
     """Assess every unit of ``machine`` with its Section 4.2 supply, co-simulated as a whole.
 
     Parameters
@@ -256,7 +260,8 @@ def _assessment(plant, machine, unit, resolved, specific_energy, *, model, suppl
         projection=project_energy_for(energy, period, plant.operation, plant.tariff))
 
 
-def assess_plant(plant, *, progress=None, model="auto"):
+def assess_plant(plant: Plant, *, progress: Callable[[int, int, str], None] | None = None,
+                 model: str = "auto") -> PlantAssessment:
     """Assess every unit of ``plant``.
 
     Parameters

@@ -37,6 +37,7 @@ import math
 import numpy as np
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.models.parameters import Ambient, Machine
 from pneumo_twin.physics.lag import first_order_lag
 
 __all__ = ["COUPLINGS", "DEFAULT_COUPLING", "DEFAULT_COUPLING_INTERVAL",
@@ -61,7 +62,7 @@ the block is a delay; on the default plant per-cycle masses at 1 ms are within 0
 0.5 ms (2 ms: up to 1.1 %). See ``line_coupling_interval``."""
 
 
-def line_coupling_interval(machine):
+def line_coupling_interval(machine: Machine) -> float:
     """Default block of the line coupling [s]: ``DEFAULT_LINE_COUPLING_INTERVAL``, shortened to
     the one-way wave transit ``L / MAX_WAVE_SPEED`` of the shortest supply pipe.
 
@@ -93,7 +94,8 @@ supply pipe (the paper's 2e-5 s at 10 mm, Courant 1 at 500 m/s, is refused by th
 the default plant's unit_c)."""
 
 
-def supply_time_step(grid_spacing, coupling_interval=DEFAULT_COUPLING_INTERVAL):
+def supply_time_step(grid_spacing: float,
+                     coupling_interval: float = DEFAULT_COUPLING_INTERVAL) -> float:
     """Largest supply time step <= ``grid_spacing / MAX_WAVE_SPEED`` that divides the coupling
     interval into whole steps [s].
 
@@ -130,7 +132,7 @@ class SupplyFilter:
     input, the exact response of the filter to an input held over ``dt``.
     """
 
-    def __init__(self, time_constant, pressure, temperature):
+    def __init__(self, time_constant: float, pressure: float, temperature: float):
         if not (math.isfinite(time_constant) and time_constant >= 0):
             raise DomainError("supply_filter_time", time_constant, ">= 0 s")
         self.time_constant = float(time_constant)
@@ -138,7 +140,7 @@ class SupplyFilter:
         self.temperature = (np.array(temperature, dtype=float) if np.ndim(temperature)
                             else float(temperature))
 
-    def update(self, pressure, temperature, dt):
+    def update(self, pressure: float, temperature: float, dt: float) -> tuple[float, float]:
         """Feed an input held over ``dt`` [s]; return the filtered ``(pressure, temperature)``."""
         self.pressure = first_order_lag(self.pressure, float(pressure), dt, self.time_constant)
         self.temperature = first_order_lag(self.temperature, float(temperature), dt,
@@ -146,7 +148,7 @@ class SupplyFilter:
         return self.pressure, self.temperature
 
 
-def initial_supply_state(machine, ambient):
+def initial_supply_state(machine: Machine, ambient: Ambient) -> tuple[float, float]:
     """``(pressure [Pa abs], temperature [K])`` at the valve inlets before any draw.
 
     Ideal supply: ``machine.supply_pressure`` and ``supply_temperature``; extended: the network's

@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from pneumo_twin.models.cycle_records import CycleRecord
+from pneumo_twin.models.parameters import ActuationUnit, Machine, Plant
 from pneumo_twin.physics.energy import steady_state_air_mass, time_ratio, unit_time_ratio
 
 __all__ = ["EnergyReference", "energy_reference", "cycle_energy_figures"]
@@ -38,12 +40,13 @@ class EnergyReference:
     dwell_time: float
 
     @property
-    def steady_state_energy(self):
+    def steady_state_energy(self) -> float:
         """E_ss = e_m m_ss [J]."""
         return self.specific_energy * self.steady_state_mass
 
 
-def energy_reference(plant, machine, unit, specific_energy):
+def energy_reference(plant: Plant, machine: Machine, unit: ActuationUnit,
+                     specific_energy: float) -> EnergyReference:
     """The ``EnergyReference`` of a resolved unit (orifice conductances set).
 
     Parameters
@@ -65,7 +68,7 @@ def energy_reference(plant, machine, unit, specific_energy):
                            float(unit.work_cycle.dwell_time))
 
 
-def cycle_energy_figures(record, reference):
+def cycle_energy_figures(record: CycleRecord, reference: EnergyReference) -> dict:
     """Energy figures of one cycle (Eq. 31, E_r, Eq. 33).
 
     Parameters

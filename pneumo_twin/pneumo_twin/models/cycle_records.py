@@ -10,9 +10,14 @@ Offers: CycleRecord, CycleTracker.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from pneumo_twin.errors import DomainError
+
+if TYPE_CHECKING:
+    from pneumo_twin.models.actuation_unit import AirTotals, Event
 
 __all__ = ["CycleRecord", "CycleTracker"]
 
@@ -42,11 +47,11 @@ class CycleRecord:
     residual_beta_pressure: float
 
     @property
-    def period(self):
+    def period(self) -> float:
         """Cycle duration [s]."""
         return self.end_time - self.start_time
 
-    def air_mass(self, accounting="supply_port"):
+    def air_mass(self, accounting: str = "supply_port") -> float:
         """m_c per the plant's accounting [kg]: ``supply_port`` or ``chamber_beta_discharge``."""
         if accounting == "supply_port":
             return self.supply_port_mass
@@ -72,23 +77,23 @@ class CycleTracker:
     count). ``feed`` takes ``Event`` objects of ``ActuationUnitModel.advance`` in time order.
     """
 
-    def __init__(self, unit_name):
+    def __init__(self, unit_name: str):
         self.unit_name = unit_name
         self.cycle_index = 0
         self._start = None
         self._front = self._backward = self._rear = None
 
     @property
-    def open(self):
+    def open(self) -> bool:
         """True while a cycle has started and not ended."""
         return self._start is not None
 
     @property
-    def start_time(self):
+    def start_time(self) -> float:
         """Model time of the open cycle's forward switch [s], NaN if none."""
         return self._start[0] if self._start is not None else math.nan
 
-    def feed(self, events):
+    def feed(self, events: Iterable[Event]) -> list[CycleRecord]:
         """Consume events; return the ``CycleRecord`` s they complete (a list)."""
         done = []
         for event in events:
@@ -110,7 +115,7 @@ class CycleTracker:
                     self._rear = event
         return done
 
-    def close(self, time, totals):
+    def close(self, time: float, totals: AirTotals) -> CycleRecord | None:
         """End the open cycle at ``time`` [s] with cumulative ``totals``; the record or None."""
         if self._start is None:
             return None

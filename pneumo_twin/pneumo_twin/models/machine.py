@@ -39,7 +39,7 @@ from pneumo_twin.models.coupling import (COUPLINGS, DEFAULT_COUPLING, DEFAULT_CO
                                          SupplyFilter, initial_supply_state,
                                          line_coupling_interval, supply_time_step)
 from pneumo_twin.models.cycle_records import CycleTracker
-from pneumo_twin.models.parameters import Plant
+from pneumo_twin.models.parameters import Machine, Plant
 from pneumo_twin.models.supply_network import build_supply
 from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.models.work_cycle import WorkCycleController
@@ -111,19 +111,19 @@ class MachineResult:
     unit_stored_mass_change: dict = field(repr=False)
 
     @property
-    def mass_balance_error(self):
+    def mass_balance_error(self) -> float:
         """Inflow - relief - exhausted - stored changes, whole machine [kg] (0 to round-off)."""
         return (self.regulator_inflow_mass - self.regulator_relief_mass
                 - sum(self.unit_exhausted_mass.values()) - self.supply_stored_mass_change
                 - sum(self.unit_stored_mass_change.values()))
 
     @property
-    def coupling_error(self):
+    def coupling_error(self) -> float:
         """Mass delivered by the supply minus mass drawn by the units [kg] (0 to round-off)."""
         return (sum(self.unit_delivered_mass.values())
                 - sum(self.unit_supply_mass.values()))
 
-    def air_masses(self, unit, accounting="supply_port"):
+    def air_masses(self, unit: str, accounting: str = "supply_port") -> np.ndarray:
         """Per-cycle air masses of ``unit`` [kg], an array in cycle order."""
         return np.array([record.air_mass(accounting) for record in self.cycles[unit]])
 
@@ -236,21 +236,21 @@ class MachineCoSimulation:
         self._last_supply_block = None
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Simulated time [s]."""
         return self._blocks * self.coupling_interval
 
     @property
-    def supply_pressure(self):
+    def supply_pressure(self) -> np.ndarray:
         """Per unit, the valve-inlet pressure of the coupling [Pa abs]: the filtered one the
         units hold (``filter``) or the network's at the end of the last block (``line``)."""
         return self._pressure
 
-    def completed_cycles(self):
+    def completed_cycles(self) -> int:
         """Fewest completed cycles over the units."""
         return min(len(records) for records in self.records.values())
 
-    def advance(self, duration):
+    def advance(self, duration: float) -> None:
         """Advance the machine by ``duration`` [s] (rounded to whole coupling blocks)."""
         if not (math.isfinite(duration) and duration >= 0):
             raise DomainError("duration", duration, ">= 0 s")
@@ -288,7 +288,8 @@ class MachineCoSimulation:
                 self._history_time.append(self.time)
                 self._history_pressure.append(self._pressure.copy())
 
-    def run(self, cycles=None, duration=None, max_duration=600.0, chunk=0.1):
+    def run(self, cycles: int | None = None, duration: float | None = None,
+            max_duration: float = 600.0, chunk: float = 0.1) -> MachineResult:
         """Run until every unit completed ``cycles`` cycles, or for ``duration`` [s].
 
         Raises
@@ -310,7 +311,7 @@ class MachineCoSimulation:
             self.advance(chunk)
         return self.result()
 
-    def result(self):
+    def result(self) -> MachineResult:
         """The ``MachineResult`` so far."""
         supply = self.supply
         block = self._last_supply_block or supply.advance(0.0, [0.0] * len(self.models))
@@ -341,7 +342,9 @@ def _machine_by_name(plant, name):
     raise DomainError("machine", name, "one of " + ", ".join(m.name for m in plant.machines))
 
 
-def simulate_machine(plant, machine=None, *, cycles=None, duration=None, **options):
+def simulate_machine(plant: Plant, machine: Machine | str | None = None, *,
+                     cycles: int | None = None, duration: float | None = None,
+                     **options) -> MachineResult:
     """Co-simulate a machine of ``plant`` for ``cycles`` cycles per unit, or ``duration`` [s].
 
     Parameters

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from scipy.optimize import brentq
 
 from pneumo_twin.errors import DomainError, SimulationError
-from pneumo_twin.models.parameters import ActuationUnit, Ambient
+from pneumo_twin.models.parameters import ActuationUnit, Ambient, Machine
 from pneumo_twin.models.work_cycle import CycleResult, simulate_work_cycle
 from pneumo_twin.physics.constants import GAS_CONSTANT, ISO6358_REFERENCE_DENSITY
 
@@ -86,11 +86,15 @@ def _choked_estimate(unit, ambient, velocity):
     return area * velocity / (ISO6358_REFERENCE_DENSITY * GAS_CONSTANT * ambient.temperature)
 
 
-def orifice_conductance_for_target(unit, ambient=None, *, side="beta", max_velocity=None,
-                                   motion_time=None, supply_pressure=7.1e5,
-                                   supply_temperature=None, tolerance=0.01,
-                                   relative_tolerance=1e-5, laminar_ratio_gap=None,
-                                   orifice_in_parallel=False, cycle_tolerance=1e-4):
+def orifice_conductance_for_target(unit: ActuationUnit, ambient: Ambient | None = None, *,
+                                   side: str = "beta", max_velocity: float | None = None,
+                                   motion_time: float | None = None,
+                                   supply_pressure: float = 7.1e5,
+                                   supply_temperature: float | None = None,
+                                   tolerance: float = 0.01, relative_tolerance: float = 1e-5,
+                                   laminar_ratio_gap: float | None = None,
+                                   orifice_in_parallel: bool = False,
+                                   cycle_tolerance: float = 1e-4) -> ThrottleTarget:
     """Find the throttle orifice conductance that achieves a target motion.
 
     Parameters
@@ -225,9 +229,13 @@ def orifice_conductance_for_target(unit, ambient=None, *, side="beta", max_veloc
                           _with_orifice(unit, side, conductance), cycles[root])
 
 
-def resolve_velocity_targets(unit, ambient=None, *, supply_pressure=7.1e5,
-                             supply_temperature=None, tolerance=0.01, relative_tolerance=1e-5,
-                             laminar_ratio_gap=None, orifice_in_parallel=False, max_rounds=4):
+def resolve_velocity_targets(unit: ActuationUnit, ambient: Ambient | None = None, *,
+                             supply_pressure: float = 7.1e5,
+                             supply_temperature: float | None = None, tolerance: float = 0.01,
+                             relative_tolerance: float = 1e-5,
+                             laminar_ratio_gap: float | None = None,
+                             orifice_in_parallel: bool = False,
+                             max_rounds: int = 4) -> ActuationUnit:
     """The unit with its work cycle's velocity targets turned into orifice conductances.
 
     Parameters
@@ -307,8 +315,10 @@ def _resolved(unit, ambient, supply_pressure, supply_temperature, relative_toler
                                     orifice_in_parallel=orifice_in_parallel)
 
 
-def resolve_unit(unit, ambient=None, *, supply_pressure, supply_temperature=None,
-                 relative_tolerance=1e-5, laminar_ratio_gap=None, orifice_in_parallel=False):
+def resolve_unit(unit: ActuationUnit, ambient: Ambient | None = None, *,
+                 supply_pressure: float, supply_temperature: float | None = None,
+                 relative_tolerance: float = 1e-5, laminar_ratio_gap: float | None = None,
+                 orifice_in_parallel: bool = False) -> ActuationUnit:
     """``unit`` with its work cycle's velocity targets turned into orifice conductances.
 
     :func:`resolve_velocity_targets` at the given supply, memoised: units that differ only by
@@ -344,7 +354,7 @@ def resolve_unit(unit, ambient=None, *, supply_pressure, supply_temperature=None
     return dataclasses.replace(resolved, name=unit.name)
 
 
-def resolve_machine_units(machine, ambient):
+def resolve_machine_units(machine: Machine, ambient: Ambient) -> tuple[ActuationUnit, ...]:
     """Every unit of ``machine`` through :func:`resolve_unit` at the machine's nominal
     ``supply_pressure`` and ``supply_temperature`` (a tuple, configuration order), so that the
     live twin and the offline machine model simulate the same parameters."""

@@ -40,6 +40,7 @@ over 1 m/s).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,7 +71,7 @@ class WorkCycleController:
     an earlier history when the model moves its integrator back (see ``ValveController``).
     """
 
-    def __init__(self, dwell_time, stop_time, start_time=0.0):
+    def __init__(self, dwell_time: float, stop_time: float, start_time: float = 0.0):
         for name, value in (("work_cycle.dwell_time", dwell_time),
                             ("work_cycle.stop_time", stop_time)):
             if not (math.isfinite(value) and value >= 0.0):
@@ -85,27 +86,27 @@ class WorkCycleController:
         self._history = []
 
     @property
-    def phase(self):
+    def phase(self) -> str:
         """Current phase: waiting, forward, dwell, backward or stop."""
         return self._state["phase"]
 
     @property
-    def forward_switch_times(self):
+    def forward_switch_times(self) -> list[float]:
         """Times of the forward switches so far [s]; cycle k starts at entry k."""
         return tuple(self._state["forward_switch_times"])
 
     @property
-    def backward_switch_times(self):
+    def backward_switch_times(self) -> list[float]:
         """Times of the backward switches so far [s]."""
         return tuple(self._state["backward_switch_times"])
 
     @property
-    def front_contact_times(self):
+    def front_contact_times(self) -> list[float]:
         """Times of the forward end-stop contacts that ended a forward motion [s]."""
         return tuple(self._state["front_contact_times"])
 
     @property
-    def rear_contact_times(self):
+    def rear_contact_times(self) -> list[float]:
         """Times of the rear end-stop contacts that ended a backward motion [s]."""
         return tuple(self._state["rear_contact_times"])
 
@@ -127,17 +128,17 @@ class WorkCycleController:
                 state["backward_switch_times"].append(switch_time)
             state["next_time"] = math.inf
 
-    def command(self, time):
+    def command(self, time: float) -> float:
         """Command u in force at ``time`` [-]."""
         self._catch_up(time)
         return self._state["command"]
 
-    def next_switch_time(self, time):
+    def next_switch_time(self, time: float) -> float:
         """Next scheduled switch at or after ``time`` [s] (inf while a motion is under way)."""
         self._catch_up(time)
         return self._state["next_time"]
 
-    def on_event(self, kind, time):
+    def on_event(self, kind: str, time: float) -> None:
         """React to an end-stop event of the model: a contact ends a motion phase."""
         self._catch_up(time)
         state = self._state
@@ -154,7 +155,7 @@ class WorkCycleController:
             state["next_time"] = time + self.stop_time
             state["next_command"] = 1.0
 
-    def rewind(self, time):
+    def rewind(self, time: float) -> None:
         """Forget every switch and contact after ``time`` [s]."""
         while self._history and self._history[-1][0] > time:
             self._state = self._history.pop()[1]
@@ -226,32 +227,32 @@ class CycleResult:
     supply_temperature: float
     unit: ActuationUnit = field(repr=False)
 
-    def column(self, name):
+    def column(self, name: str) -> np.ndarray:
         """One time history by its name in ``SAMPLE_COLUMNS`` (``time`` relative) [units there]."""
         return self.samples[:, SAMPLE_COLUMNS.index(name)]
 
     @property
-    def time(self):
+    def time(self) -> np.ndarray:
         """Sample times from the cycle start [s]."""
         return self.samples[:, 0]
 
     @property
-    def supply_mass(self):
+    def supply_mass(self) -> float:
         """Air mass drawn through the directional-valve supply port per cycle (section E) [kg]."""
         return self.totals.supply_mass
 
     @property
-    def exhausted_mass_alpha(self):
+    def exhausted_mass_alpha(self) -> float:
         """Mass exhausted from side alpha per cycle [kg]."""
         return self.totals.exhausted_mass_alpha
 
     @property
-    def exhausted_mass_beta(self):
+    def exhausted_mass_beta(self) -> float:
         """Mass exhausted from side beta per cycle [kg]."""
         return self.totals.exhausted_mass_beta
 
     @property
-    def chamber_beta_discharged_mass(self):
+    def chamber_beta_discharged_mass(self) -> float:
         """Mass that left chamber beta through its throttle orifice while it discharged, from
         the forward switch to the backward switch [kg] (the paper's discharged mass).
 
@@ -260,7 +261,7 @@ class CycleResult:
         return self.discharge_totals.chamber_outflow_mass_beta
 
     @property
-    def conservation_residual(self):
+    def conservation_residual(self) -> float:
         """Supplied - exhausted - change of stored mass over the cycle [kg] (ideally 0)."""
         totals = self.totals
         return totals.supply_mass - totals.exhausted_mass - totals.stored_mass
@@ -273,11 +274,15 @@ def _normalised_state_change(current, previous, supply_pressure, ambient_tempera
     return float(np.max(np.abs(current - previous) / scales))
 
 
-def simulate_work_cycle(unit, ambient=None, *, supply_pressure=7.1e5, supply_temperature=None,
-                        tolerance=1e-4, min_cycles=2, max_cycles=40, output_interval=1e-3,
-                        block_duration=1.0, max_motion_time=30.0, relative_tolerance=1e-5,
-                        laminar_ratio_gap=LAMINAR_RATIO_GAP, orifice_in_parallel=False,
-                        external_force=None, force_block_duration=1e-3):
+def simulate_work_cycle(unit: ActuationUnit, ambient: Ambient | None = None, *,
+                        supply_pressure: float = 7.1e5, supply_temperature: float | None = None,
+                        tolerance: float = 1e-4, min_cycles: int = 2, max_cycles: int = 40,
+                        output_interval: float | None = 1e-3, block_duration: float = 1.0,
+                        max_motion_time: float = 30.0, relative_tolerance: float = 1e-5,
+                        laminar_ratio_gap: float = LAMINAR_RATIO_GAP,
+                        orifice_in_parallel: bool = False,
+                        external_force: Callable[[float, float, float], float] | None = None,
+                        force_block_duration: float = 1e-3) -> CycleResult:
     """Run the work cycle until it is periodic and return the periodic cycle.
 
     Parameters
