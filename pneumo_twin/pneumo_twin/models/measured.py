@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.models.parameters import Compressor, Plant
 from pneumo_twin.physics.compressor import (DEFAULT_DEGREE, DEFAULT_WINDOW, SpecificPowerCurve,
                                             analyse_tank_filling)
 from pneumo_twin.physics.energy import cycle_energy
@@ -70,26 +71,27 @@ class CycleMeasurement:
     integrated: str
 
     @property
-    def count(self):
+    def count(self) -> int:
         """Number of complete cycles [-]."""
         return int(self.mass.size)
 
     @property
-    def mean_mass(self):
+    def mean_mass(self) -> float:
         """Mean air mass per cycle [kg]."""
         return float(np.mean(self.mass))
 
     @property
-    def mean_duration(self):
+    def mean_duration(self) -> float:
         """Mean cycle duration [s]."""
         return float(np.mean(self.duration))
 
-    def energy(self, specific_energy):
+    def energy(self, specific_energy: float) -> np.ndarray:
         """E_c of each cycle (Eq. 31) at e_m [J/kg] -> [J]."""
         return np.asarray(cycle_energy(specific_energy, self.mass), dtype=float)
 
 
-def rising_edges(time, signal, threshold=None, hysteresis=0.1):
+def rising_edges(time: np.ndarray, signal: np.ndarray, threshold: float | None = None,
+                 hysteresis: float = 0.1) -> np.ndarray:
     """Times at which ``signal`` switches on [s].
 
     Parameters
@@ -141,7 +143,7 @@ def rising_edges(time, signal, threshold=None, hysteresis=0.1):
     return np.asarray(edges, dtype=float)
 
 
-def marker_boundaries(time, marker):
+def marker_boundaries(time: np.ndarray, marker: np.ndarray) -> np.ndarray:
     """Times of the samples at which a cycle marker increases [s].
 
     A marker may be a counter (0, 1, 2, ...) or a pulse (0, 1, 0, ...): each increase is a
@@ -152,7 +154,7 @@ def marker_boundaries(time, marker):
     return t[np.flatnonzero(np.diff(m) > 0) + 1]
 
 
-def cumulative_mass(time, mass_flow):
+def cumulative_mass(time: np.ndarray, mass_flow: np.ndarray) -> np.ndarray:
     """Running trapezoidal integral of a mass flow, 0 at the first sample [kg].
 
     Parameters
@@ -172,7 +174,8 @@ def cumulative_mass(time, mass_flow):
     return np.concatenate([[0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(t))])
 
 
-def cycle_masses(time, cumulative, boundaries):
+def cycle_masses(time: np.ndarray, cumulative: np.ndarray, boundaries: np.ndarray
+                 ) -> np.ndarray:
     """Air mass of each cycle between consecutive boundary times [kg].
 
     Parameters
@@ -194,8 +197,10 @@ def cycle_masses(time, cumulative, boundaries):
     return np.diff(values)
 
 
-def measure_cycles(time, *, mass_flow=None, cumulative=None, valve_command=None,
-                   cycle_marker=None, threshold=None):
+def measure_cycles(time: np.ndarray, *, mass_flow: np.ndarray | None = None,
+                   cumulative: np.ndarray | None = None, valve_command: np.ndarray | None = None,
+                   cycle_marker: np.ndarray | None = None,
+                   threshold: float | None = None) -> CycleMeasurement:
     """The measured route (paper steps 1b-3b) on arrays.
 
     Parameters
@@ -245,7 +250,7 @@ def measure_cycles(time, *, mass_flow=None, cumulative=None, valve_command=None,
                             integrated=integrated)
 
 
-def measure_record(path, *, threshold=None):
+def measure_record(path: str | Path, *, threshold: float | None = None) -> CycleMeasurement:
     """The measured route on a CSV flow record.
 
     Parameters
@@ -282,8 +287,9 @@ def measure_record(path, *, threshold=None):
                           column=record.names[quantity]) from None
 
 
-def specific_power_curve(compressor, config_dir=None, *, tank_temperature=None,
-                         window=None, degree=None):
+def specific_power_curve(compressor: Compressor, config_dir: str | Path | None = None, *,
+                         tank_temperature: float | None = None, window: float | None = None,
+                         degree: int | None = None) -> SpecificPowerCurve:
     """The specific power curve of a ``Compressor`` parameter set.
 
     Parameters
@@ -338,7 +344,7 @@ def specific_power_curve(compressor, config_dir=None, *, tank_temperature=None,
                                   source=f"the tank-filling record {path}")
 
 
-def plant_specific_energy(plant, config_dir=None):
+def plant_specific_energy(plant: Plant, config_dir: str | Path | None = None) -> float:
     """e_m = P_spec / rho_1 of the plant's compressor at p_d (paper Eq. 30) [J/kg].
 
     The compressor's operating point is the plant distribution pressure; every setting of the

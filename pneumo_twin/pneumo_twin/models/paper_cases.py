@@ -46,10 +46,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.parameters import ActuationUnit
+from pneumo_twin.models.parameters import ActuationUnit, Machine, Plant
 
 __all__ = [
     "LoadCase", "LOAD_CASES", "StudySet", "STUDY_SETS", "CaseCycle", "case_cycles",
@@ -98,7 +99,7 @@ class LoadCase:
     dwells: tuple
     tables: tuple
 
-    def levels(self, index):
+    def levels(self, index: str) -> tuple[float, ...]:
         """The three levels of index ``"i"``, ``"j"`` or ``"k"`` [%, m/s or s]."""
         return {"i": self.end_stops, "j": self.velocities, "k": self.dwells}[index]
 
@@ -141,7 +142,7 @@ class StudySet:
     rows: str
     columns: str
 
-    def title(self, case):
+    def title(self, case: str) -> str:
         """What the set keeps constant, e.g. ``'piston velocity v_p = 1 m/s'``."""
         level = LOAD_CASES[case].levels(self.fixed)[self.fixed_level - 1]
         return {"i": f"end-stop position s_es = {level:g} %",
@@ -187,21 +188,21 @@ class CaseCycle:
     dwell_time: float
 
     @property
-    def label(self):
+    def label(self) -> str:
         """The paper's name, e.g. ``'A_331'``."""
         return f"{self.case}_{self.i}{self.j}{self.k}"
 
     @property
-    def key(self):
+    def key(self) -> tuple[str, int, int, int]:
         """(case, i, j, k): equal for the same work cycle listed in two sets."""
         return (self.case, self.i, self.j, self.k)
 
-    def index(self, name):
+    def index(self, name: str) -> int:
         """The value of index ``"i"``, ``"j"`` or ``"k"``."""
         return getattr(self, name)
 
 
-def case_cycles(case=None, set_number=None):
+def case_cycles(case: str | None = None, set_number: int | None = None) -> list[CaseCycle]:
     """The paper's work cycles, in table order (set, row, column), duplicates included.
 
     Parameters
@@ -240,7 +241,7 @@ def case_cycles(case=None, set_number=None):
     return cycles
 
 
-def equivalent_conductance(velocity_label):
+def equivalent_conductance(velocity_label: float) -> float:
     """Equivalent beta discharge conductance of a velocity label [m^3/(s Pa)].
 
     Parameters
@@ -263,7 +264,7 @@ def equivalent_conductance(velocity_label):
     return CONDUCTANCE_PER_LABEL * velocity_label
 
 
-def orifice_conductance(velocity_label, valve_conductance):
+def orifice_conductance(velocity_label: float, valve_conductance: float) -> float:
     """Sonic conductance of the beta throttle orifice for a velocity label [m^3/(s Pa)].
 
     Parameters
@@ -296,7 +297,7 @@ def orifice_conductance(velocity_label, valve_conductance):
     return 1.0 / math.sqrt(1.0 / c_eq ** 2 - 1.0 / valve_conductance ** 2)
 
 
-def case_unit(base, cycle):
+def case_unit(base: ActuationUnit, cycle: CaseCycle) -> ActuationUnit:
     """The actuation unit of one paper work cycle, from the plant's unit of its load case.
 
     Parameters
@@ -332,7 +333,8 @@ def case_unit(base, cycle):
                                throttle_beta=throttle)
 
 
-def case_units(plant, cycles):
+def case_units(plant: Plant, cycles: Iterable[CaseCycle]
+               ) -> list[tuple[CaseCycle, ActuationUnit, Machine]]:
     """``[(CaseCycle, ActuationUnit, Machine)]`` for ``cycles`` from ``plant``'s units.
 
     Parameters
@@ -390,13 +392,13 @@ PAPER_TABLES = {
 results of cases B and C are held back: the model predicts them)."""
 
 
-def paper_table(case, set_number, quantity):
+def paper_table(case: str, set_number: int, quantity: str) -> tuple | None:
     """The paper's 3 x 3 table of ``quantity`` (``"E_c"`` [J] or ``"t_r"`` [-]), or None."""
     entry = PAPER_TABLES.get((case, set_number))
     return None if entry is None else entry[quantity]
 
 
-def paper_value(cycle, quantity):
+def paper_value(cycle: CaseCycle, quantity: str) -> float | None:
     """The paper's value of ``quantity`` (``"E_c"`` [J], ``"t_r"`` [-]) for a work cycle.
 
     Returns None when the paper's table is not available (cases B and C).
@@ -408,7 +410,7 @@ def paper_value(cycle, quantity):
     return table[cycle.index(study.rows) - 1][cycle.index(study.columns) - 1]
 
 
-def paper_energy_ratio(cycle):
+def paper_energy_ratio(cycle: CaseCycle) -> float | None:
     """The paper's E_r of a case-A work cycle, from its tables [-], or None.
 
     E_r = E_c / E_ss with E_ss the energy of the fully discharged chamber at the same end-stop

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from pneumo_twin.errors import DomainError
 
@@ -30,18 +32,20 @@ __all__ = [
 _REQUIRED = dataclasses.MISSING
 
 
-def quantity(unit, *, gt=None, ge=None, lt=None, le=None, default=_REQUIRED, doc=""):
+def quantity(unit: str, *, gt: float | None = None, ge: float | None = None,
+             lt: float | None = None, le: float | None = None, default: Any = _REQUIRED,
+             doc: str = "") -> Any:
     """A numeric dataclass field with a unit and bounds (``None`` default means optional)."""
     bounds = {"gt": gt, "ge": ge, "lt": lt, "le": le}
     return field(default=default, metadata={"unit": unit, "bounds": bounds, "doc": doc})
 
 
-def choice(*choices, default=_REQUIRED, doc=""):
+def choice(*choices: str, default: Any = _REQUIRED, doc: str = "") -> Any:
     """A string dataclass field restricted to ``choices``."""
     return field(default=default, metadata={"choices": choices, "doc": doc})
 
 
-def range_text(bounds, unit):
+def range_text(bounds: dict[str, float | None], unit: str) -> str:
     """Human-readable allowed range, e.g. ``'in (0, 1)'`` or ``'> 0 m'``."""
     low = ("(", bounds["gt"]) if bounds["gt"] is not None else ("[", bounds["ge"])
     high = (")", bounds["lt"]) if bounds["lt"] is not None else ("]", bounds["le"])
@@ -55,7 +59,7 @@ def range_text(bounds, unit):
     return f"a finite number{suffix}"
 
 
-def value_problem(value, meta):
+def value_problem(value: Any, meta: Mapping[str, Any]) -> str | None:
     """The constraint ``value`` violates for a field with ``meta``, or ``None`` if it is valid."""
     if "choices" in meta:
         if value not in meta["choices"]:
@@ -84,11 +88,11 @@ class ParameterSet:
     Nested parameter sets validate themselves when they are built, so a finished tree is valid.
     """
 
-    def cross_checks(self):
+    def cross_checks(self) -> list[tuple[str, Any, str]]:
         """Rules that involve several fields: ``[(key, value, constraint), ...]``."""
         return []
 
-    def own_problems(self):
+    def own_problems(self) -> list[tuple[str, Any, str]]:
         """Every ``(key, value, constraint)`` this set violates, nested sets excluded."""
         problems = []
         for f in dataclasses.fields(self):
@@ -147,7 +151,7 @@ class Pipe(ParameterSet):
     roughness: float = quantity("m", ge=0, default=1.5e-6, doc="absolute wall roughness")
 
     @property
-    def volume(self):
+    def volume(self) -> float:
         """Internal volume [m^3]."""
         return math.pi / 4.0 * self.inner_diameter ** 2 * self.length
 
@@ -162,18 +166,18 @@ class Cylinder(ParameterSet):
     dead_volume_beta: float = quantity("m^3", gt=0, doc="chamber beta volume at x = s_max")
     rod_diameter: float = quantity("m", ge=0, default=0.0, doc="rod diameter, 0 for rodless")
 
-    def cross_checks(self):
+    def cross_checks(self) -> list[tuple[str, Any, str]]:
         if self.rod_diameter >= self.bore:
             return [("rod_diameter", self.rod_diameter, f"< bore ({self.bore:g} m)")]
         return []
 
     @property
-    def area_alpha(self):
+    def area_alpha(self) -> float:
         """Piston area on the alpha (cap) side A_alpha [m^2]."""
         return math.pi / 4.0 * self.bore ** 2
 
     @property
-    def area_beta(self):
+    def area_beta(self) -> float:
         """Piston area on the beta (rod) side A_beta [m^2]."""
         return math.pi / 4.0 * (self.bore ** 2 - self.rod_diameter ** 2)
 
@@ -192,7 +196,7 @@ class ForceWindow(ParameterSet):
     during: str = choice("forward", "backward", "always", default="always",
                          doc="motion phase in which the force acts")
 
-    def cross_checks(self):
+    def cross_checks(self) -> list[tuple[str, Any, str]]:
         if self.end_fraction < self.start_fraction:
             return [("end_fraction", self.end_fraction,
                      f">= start_fraction ({self.start_fraction:g})")]
@@ -239,7 +243,7 @@ class WorkCycle(ParameterSet):
     backward_velocity_target: float | None = quantity(
         "m/s", gt=0, default=None, doc="maximum backward velocity; sets throttle_alpha")
 
-    def cross_checks(self):
+    def cross_checks(self) -> list[tuple[str, Any, str]]:
         if self.stroke is not None and self.end_stop_pct is not None:
             return [("stroke", self.stroke, "given alone: stroke and end_stop_pct exclude "
                                             "each other")]
@@ -263,7 +267,7 @@ class ActuationUnit(ParameterSet):
     supply_pipe: Pipe | None = None
     load_case: str = ""
 
-    def cross_checks(self):
+    def cross_checks(self) -> list[tuple[str, Any, str]]:
         problems = []
         stroke = self.work_cycle.stroke
         if stroke is not None and stroke > self.cylinder.max_stroke:
@@ -287,7 +291,7 @@ class ActuationUnit(ParameterSet):
         return problems
 
     @property
-    def stroke(self):
+    def stroke(self) -> float:
         """Configured stroke s [m]."""
         if self.work_cycle.stroke is not None:
             return self.work_cycle.stroke
@@ -295,7 +299,7 @@ class ActuationUnit(ParameterSet):
         return self.cylinder.max_stroke * (1.0 - end_stop_pct / 100.0)
 
     @property
-    def end_stop_pct(self):
+    def end_stop_pct(self) -> float:
         """End-stop position s_es = 100 (s_max - s) / s_max [%]."""
         return 100.0 * (self.cylinder.max_stroke - self.stroke) / self.cylinder.max_stroke
 
@@ -346,7 +350,7 @@ class Machine(ParameterSet):
                                            "Re 4000 (laminar 64/Re below); haaland uses each "
                                            "pipe's roughness")
 
-    def cross_checks(self):
+    def cross_checks(self) -> list[tuple[str, Any, str]]:
         problems = []
         if not self.units:
             problems.append(("units", [], "a list of at least one actuation unit"))
@@ -384,7 +388,7 @@ class SpecificPowerSource(ParameterSet):
                                                             "le": 4}, "unit": "-",
                                                  "doc": "polynomial degree of the P_spec fit"})
 
-    def cross_checks(self):
+    def cross_checks(self) -> list[tuple[str, Any, str]]:
         if self.mode == "constant" and self.specific_power is None:
             return [("specific_power", None, "> 0 J/m^3 when mode is constant")]
         problems = []
@@ -435,7 +439,7 @@ class Plant(ParameterSet):
                              doc="air mass per cycle: drawn at the supply port (section E), "
                                  "or the paper's chamber-beta discharge")
 
-    def cross_checks(self):
+    def cross_checks(self) -> list[tuple[str, Any, str]]:
         problems = []
         if not self.machines:
             problems.append(("machines", [], "a list of at least one machine"))
@@ -444,6 +448,6 @@ class Plant(ParameterSet):
             problems.append(("machines", name, "unique machine names"))
         return problems
 
-    def units(self):
+    def units(self) -> list[tuple[Machine, ActuationUnit]]:
         """Every ``(machine, unit)`` pair of the plant, in configuration order."""
         return [(machine, unit) for machine in self.machines for unit in machine.units]
