@@ -33,13 +33,16 @@ The paper, Section 4.2 and Figure 20 (regulator, 8 m x 25 mm pipe, 9.6 L vessel,
 pipe; 10 mm grid, 2e-5 s step).
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.parameters import Ambient
+from pneumo_twin.models.parameters import Ambient, HeatExchange, Machine
 from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
 from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
                                            DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
@@ -88,7 +91,7 @@ class SupplyBlock:
     initial_stored_mass: float
 
     @property
-    def mass_balance_error(self):
+    def mass_balance_error(self) -> float:
         """Inflow - relief - outflow - change of stored mass [kg] (zero to round-off)."""
         return (self.regulator_inflow_mass - self.regulator_relief_mass
                 - float(np.sum(self.unit_outflow_mass))
@@ -173,11 +176,14 @@ class SupplyNetwork:
     reservoir ``ambient``. The regulator starts closed (opening 0).
     """
 
-    def __init__(self, machine, *, distribution_pressure, ambient=Ambient(),
-                 distribution_temperature=None, grid_spacing=DEFAULT_GRID_SPACING,
-                 time_step=DEFAULT_TIME_STEP, pipe_heat_exchange=None, friction=None,
-                 initial_pressure=None, cfl_max=DEFAULT_CFL_MAX, design_mach=DEFAULT_DESIGN_MACH,
-                 artificial_viscosity=DEFAULT_ARTIFICIAL_VISCOSITY):
+    def __init__(self, machine: Machine, *, distribution_pressure: float,
+                 ambient: Ambient = Ambient(), distribution_temperature: float | None = None,
+                 grid_spacing: float = DEFAULT_GRID_SPACING,
+                 time_step: float = DEFAULT_TIME_STEP,
+                 pipe_heat_exchange: HeatExchange | None = None,
+                 friction: str | None = None, initial_pressure: float | None = None,
+                 cfl_max: float = DEFAULT_CFL_MAX, design_mach: float = DEFAULT_DESIGN_MACH,
+                 artificial_viscosity: float = DEFAULT_ARTIFICIAL_VISCOSITY):
         for key in ("regulator", "inlet_pipe", "vessel"):
             if getattr(machine, key) is None:
                 raise DomainError(f"{machine.name}.{key}", None, "given for the extended supply")
@@ -234,16 +240,17 @@ class SupplyNetwork:
         self.initial_stored_mass = net.stored_mass()
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Simulated time since construction [s]."""
         return self.network.time
 
     @property
-    def cell_count(self):
+    def cell_count(self) -> int:
         """Number of pipe cells of the network."""
         return self.network.cell_count
 
-    def valve_inlet_state(self, unit_mass_flows=None):
+    def valve_inlet_state(self, unit_mass_flows: Sequence[float] | Mapping[str, float] | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
         """Current ``(pressure [Pa], temperature [K])`` arrays at the units' valve inlets.
 
         Parameters
@@ -256,7 +263,7 @@ class SupplyNetwork:
         states = [self.network.end_face_state(name, "right", draws) for name in self._pipe_names]
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
-    def line_coupling_state(self):
+    def line_coupling_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per unit ``(wave pressure [Pa], temperature [K], impedance [Pa s/kg])`` at its valve
         inlet: the pipe-end state at zero draw (the wave arriving along the supply pipe alone)
         and the pipe's characteristic impedance Z = a / A there, so that the valve inlet sees
@@ -267,16 +274,17 @@ class SupplyNetwork:
         speed = np.sqrt(HEAT_CAPACITY_RATIO * GAS_CONSTANT * temperature)
         return pressure, temperature, speed / areas
 
-    def vessel_state(self):
+    def vessel_state(self) -> tuple:
         """``(pressure [Pa], temperature [K], mass [kg])`` of the vessel."""
         return self.network.volume_state("vessel")
 
-    def regulator_outlet_state(self):
+    def regulator_outlet_state(self) -> tuple:
         """``(pressure [Pa], temperature [K])`` at the regulator outlet (section C_n, the inlet
         pipe's regulator end face)."""
         return self.network.end_face_state("inlet_pipe", "left")
 
-    def advance(self, duration, unit_mass_flows):
+    def advance(self, duration: float,
+                unit_mass_flows: Sequence[float] | Mapping[str, float]) -> SupplyBlock:
         """Advance the network by ``duration`` under the units' draws.
 
         Parameters
@@ -340,8 +348,8 @@ class IdealSupply:
     sum of the draws and the stored mass is zero.
     """
 
-    def __init__(self, unit_names, supply_pressure, supply_temperature,
-                 time_step=DEFAULT_TIME_STEP):
+    def __init__(self, unit_names: Sequence[str], supply_pressure: float,
+                 supply_temperature: float, time_step: float = DEFAULT_TIME_STEP):
         if not (math.isfinite(supply_pressure) and supply_pressure > 0):
             raise DomainError("supply_pressure", supply_pressure, "> 0 Pa")
         if not (math.isfinite(supply_temperature) and supply_temperature > 0):
@@ -357,22 +365,24 @@ class IdealSupply:
         self._drawn = np.zeros(len(self.unit_names))
 
     @classmethod
-    def from_machine(cls, machine, time_step=DEFAULT_TIME_STEP):
+    def from_machine(cls, machine: Machine, time_step: float = DEFAULT_TIME_STEP) -> IdealSupply:
         """The ideal supply of a ``Machine``: its ``supply_pressure`` and ``supply_temperature``."""
         return cls([unit.name for unit in machine.units], machine.supply_pressure,
                    machine.supply_temperature, time_step)
 
-    def valve_inlet_state(self, unit_mass_flows=None):
+    def valve_inlet_state(self, unit_mass_flows: Sequence[float] | Mapping[str, float] | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
         """``(pressure [Pa], temperature [K])`` arrays at the valve inlets: p_s and T_s."""
         n = len(self.unit_names)
         return np.full(n, self.supply_pressure), np.full(n, self.supply_temperature)
 
-    def line_coupling_state(self):
+    def line_coupling_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(p_s [Pa], T_s [K], zero impedance)`` per unit: the ideal supply holds p_s."""
         pressure, temperature = self.valve_inlet_state()
         return pressure, temperature, np.zeros(len(self.unit_names))
 
-    def advance(self, duration, unit_mass_flows):
+    def advance(self, duration: float,
+                unit_mass_flows: Sequence[float] | Mapping[str, float]) -> SupplyBlock:
         """Advance by ``duration``; see ``SupplyNetwork.advance``."""
         steps = _step_count(duration, self.time_step)
         draws = _draw_matrix(self.unit_names, unit_mass_flows, steps)
@@ -390,7 +400,8 @@ class IdealSupply:
             unit_outflow_mass=self._drawn.copy(), stored_mass=0.0, initial_stored_mass=0.0)
 
 
-def build_supply(machine, *, distribution_pressure, ambient=Ambient(), **options):
+def build_supply(machine: Machine, *, distribution_pressure: float, ambient: Ambient = Ambient(),
+                 **options) -> SupplyNetwork | IdealSupply:
     """The supply a machine's ``supply_model`` asks for.
 
     Parameters
@@ -458,11 +469,13 @@ def _resample_draw(draw, draw_time_step, time_step, steps):
     return np.diff(mass) / time_step
 
 
-def grid_convergence_study(machine, draw_history, *, draw_time_step, distribution_pressure,
-                           ambient=Ambient(), cycles=1,
+def grid_convergence_study(machine: Machine, draw_history: Sequence, *, draw_time_step: float,
+                           distribution_pressure: float, ambient: Ambient = Ambient(),
+                           cycles: int = 1,
                            grid_spacings=(0.04, 0.02, 0.01),
                            reference_grid_spacing=DEFAULT_GRID_SPACING,
-                           reference_time_step=DEFAULT_TIME_STEP, **options):
+                           reference_time_step: float = DEFAULT_TIME_STEP,
+                           **options) -> list[GridRun]:
     """Run the supply network of a machine on several grids under one per-cycle draw history.
 
     Parameters
