@@ -44,8 +44,9 @@ def test_chamber_beta_discharge_matches_its_stored_mass(unit_factory, ambient, s
     outflow = backward.totals.since(start.totals).chamber_outflow_mass_beta
     assert outflow == pytest.approx(released, rel=1e-9)
     # Right after the backward switch chamber beta still vents a little into its pipe, until
-    # the pipe pressure overtakes it; the cycle's discharge counts that too.
-    assert released <= cycle.chamber_beta_discharged_mass <= 1.001 * released
+    # the pipe pressure overtakes it; the cycle's discharge counts that too (when it does not,
+    # the two are equal up to round-off).
+    assert (1.0 - 1e-12) * released <= cycle.chamber_beta_discharged_mass <= 1.001 * released
     assert cycle.residual_chamber_pressure_beta == pytest.approx(backward.state[7])
     assert cycle.residual_chamber_pressure_beta > ambient.pressure
     assert 0.0 < cycle.chamber_beta_discharged_mass < cycle.supply_mass
