@@ -80,6 +80,10 @@ def require_positive(name: str, value: Any, unit: str = "-", *,
     DomainError
         ``name = value: must be > 0 <unit>``.
     """
+    # Fast path for the common case (called per block by the live model).
+    if type(value) is float and value < math.inf and (value >= 0.0 if allow_zero
+                                                      else value > 0.0):
+        return value
     if allow_zero:
         return require_range(name, value, ge=0.0, unit=unit)
     return require_range(name, value, gt=0.0, unit=unit)
