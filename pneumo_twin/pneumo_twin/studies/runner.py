@@ -74,7 +74,8 @@ _TRACE_DECIMALS = {"time": 7, "position": 7, "velocity": 6, "chamber_pressure_al
                    "chamber_pressure_beta": 2}
 
 # Source files whose content defines the simulation results (relative to the package).
-_CODE_FILES = ("models/actuation_unit.py", "models/unit_kernel.py", "models/work_cycle.py",
+_CODE_FILES = ("models/actuation_unit.py", "models/unit_kernel.py", "models/unit_rhs.py",
+               "models/rosenbrock.py", "physics/_compiled.py", "models/work_cycle.py",
                "models/parameters.py", "models/throttle_target.py", "physics/chamber.py",
                "physics/components.py", "physics/constants.py", "physics/piston.py",
                "physics/valve_flow.py", "physics/energy.py", "studies/runner.py",
