@@ -64,6 +64,10 @@ class WorkCycleController:
         Stop t_s at the rear end-stop >= 0 [s].
     start_time : float
         Time of the first forward switch [s]; u = 0 before it.
+    cycles : int, optional
+        Play this many cycles, then keep u = 0: the last cycle ends ``stop_time`` after its
+        rear contact (``end_time``), where the next forward switch would have been. None:
+        without end.
 
     Notes
     -----
@@ -71,19 +75,24 @@ class WorkCycleController:
     an earlier history when the model moves its integrator back (see ``ValveController``).
     """
 
-    def __init__(self, dwell_time: float, stop_time: float, start_time: float = 0.0):
+    def __init__(self, dwell_time: float, stop_time: float, start_time: float = 0.0,
+                 cycles: int | None = None):
         for name, value in (("work_cycle.dwell_time", dwell_time),
                             ("work_cycle.stop_time", stop_time)):
             if not (math.isfinite(value) and value >= 0.0):
                 raise DomainError(name, value, ">= 0 s")
+        if cycles is not None and int(cycles) < 1:
+            raise DomainError("cycles", cycles, ">= 1 or None")
         self.dwell_time = float(dwell_time)
         self.stop_time = float(stop_time)
+        self.cycles = None if cycles is None else int(cycles)
         self._state = {
             "phase": "waiting", "command": 0.0, "next_time": float(start_time),
             "next_command": 1.0, "forward_switch_times": [], "backward_switch_times": [],
-            "front_contact_times": [], "rear_contact_times": [],
+            "front_contact_times": [], "rear_contact_times": [], "end_time": math.inf,
         }
         self._history = []
+        self._end_taken = False
 
     @property
     def phase(self) -> str:
@@ -152,8 +161,29 @@ class WorkCycleController:
             self._remember(time)
             state["phase"] = "stop"
             state["rear_contact_times"].append(time)
-            state["next_time"] = time + self.stop_time
-            state["next_command"] = 1.0
+            if self.cycles is not None and len(state["forward_switch_times"]) >= self.cycles:
+                state["end_time"] = time + self.stop_time     # no further cycle
+            else:
+                state["next_time"] = time + self.stop_time
+                state["next_command"] = 1.0
+
+    @property
+    def end_time(self):
+        """End of the last of ``cycles`` cycles [s] (inf until known, or without a limit)."""
+        return self._state["end_time"]
+
+    @property
+    def end_taken(self):
+        """True once ``take_end_markers`` handed the end of the played cycles out."""
+        return self._end_taken
+
+    def take_end_markers(self, until):
+        """``[end_time]`` once the played cycles ended by ``until`` [s], else ``[]`` (the
+        caller closes the last cycle there)."""
+        if self._end_taken or self.end_time > until:
+            return []
+        self._end_taken = True
+        return [self.end_time]
 
     def rewind(self, time: float) -> None:
         """Forget every switch and contact after ``time`` [s]."""
@@ -282,7 +312,8 @@ def simulate_work_cycle(unit: ActuationUnit, ambient: Ambient | None = None, *,
                         laminar_ratio_gap: float = LAMINAR_RATIO_GAP,
                         orifice_in_parallel: bool = False,
                         external_force: Callable[[float, float, float], float] | None = None,
-                        force_block_duration: float = 1e-3) -> CycleResult:
+                        force_block_duration: float = 1e-3,
+                        return_supply_pressure: float | None = None) -> CycleResult:
     """Run the work cycle until it is periodic and return the periodic cycle.
 
     Parameters
@@ -321,6 +352,10 @@ def simulate_work_cycle(unit: ActuationUnit, ambient: Ambient | None = None, *,
         every block of ``force_block_duration`` and held over it.
     force_block_duration : float
         Block length used when ``external_force`` is given [s].
+    return_supply_pressure : float, optional
+        p_s of the return side, absolute [Pa]: the valve inlet pressure while side beta is
+        supplied (backward motion and stop), as with a second regulator for the return
+        stroke (``ActuationUnitModel.advance``); None: ``supply_pressure`` for both sides.
 
     Returns
     -------
@@ -350,7 +385,9 @@ def simulate_work_cycle(unit: ActuationUnit, ambient: Ambient | None = None, *,
         raise DomainError("max_cycles", max_cycles, f">= max(2, min_cycles = {min_cycles})")
     work_cycle = unit.work_cycle
     controller = WorkCycleController(work_cycle.dwell_time, work_cycle.stop_time)
-    model = ActuationUnitModel(unit, ambient, supply_pressure=supply_pressure,
+    model = ActuationUnitModel(unit, ambient, supply_pressure=(
+                                   supply_pressure if return_supply_pressure is None
+                                   else return_supply_pressure),
                                supply_temperature=supply_temperature, valve_command=0.0,
                                relative_tolerance=relative_tolerance,
                                laminar_ratio_gap=laminar_ratio_gap,
@@ -372,7 +409,8 @@ def simulate_work_cycle(unit: ActuationUnit, ambient: Ambient | None = None, *,
             state = model.state
             force = float(external_force(cycle_time, state[4], state[5]))
         block = model.advance(block_duration, controller, supply_pressure, supply_temperature,
-                              output_interval, external_force=force)
+                              output_interval, external_force=force,
+                              return_supply_pressure=return_supply_pressure)
         blocks.append(block)
         for event in block.events:
             events.append(event)
