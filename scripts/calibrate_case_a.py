@@ -145,7 +145,8 @@ def print_statistics(solution, free, values):
                                   at_bound)
     for name, value, sigma, flag in zip(names, fitted, statistics.sigma, flags):
         print(f"  {name}: {value:.4g} +- {sigma:.2g} [{UNITS[name]}]  {flag or 'identified'}")
-    for i, j in ((i, j) for i in range(len(free)) for j in range(i + 1, len(free))):
+    pairs = [(a, b) for a in range(len(free)) for b in range(a + 1, len(free))]
+    for i, j in pairs:
         print(f"  correlation {names[i]} / {names[j]}: {statistics.correlation[i, j]:+.3f}")
 
 

@@ -266,7 +266,7 @@ def test_advised_supply_pressure_is_the_boundary_of_the_rules(plant, advice):
         assert base.forward_motion_time == pytest.approx(unit_advice.forward_motion_time_s,
                                                          rel=1e-9)
 
-        def keeps_rules(p):
+        def keeps_rules(p, unit=unit, base=base):
             cycle = simulate_work_cycle(unit, plant.ambient, supply_pressure=p,
                                         output_interval=None)
             times = (cycle.forward_motion_time <= 1.05 * base.forward_motion_time

@@ -63,6 +63,7 @@ def test_paper_accounting_counts_the_chamber_beta_discharge(plant, assessment):
         assert theirs.energy_ratio <= 1.0 + 1e-6
 
 
+@pytest.mark.slow
 def test_extended_assessment_co_simulates_the_machine(plant, assessment):
     from pneumo_twin.models.assessment import EXTENDED_CYCLES
     from pneumo_twin.models.machine import simulate_machine
@@ -70,7 +71,7 @@ def test_extended_assessment_co_simulates_the_machine(plant, assessment):
     extended = assess_plant(plant)          # auto: the default machine has the extended supply
     simulated = simulate_machine(plant, cycles=EXTENDED_CYCLES)
     for ours, constant in zip(extended.units, assessment.units):
-        assert (ours.model, constant.model) == ("extended", "dtva")
+        assert (ours.model, constant.model) == ("extended", "ideal")
         # the steady-state method knows nothing of the supply dynamics
         assert ours.steady_state_energy == constant.steady_state_energy
         assert ours.time_ratio == constant.time_ratio
@@ -94,6 +95,7 @@ def test_assessment_refuses_a_bad_model_or_an_incomplete_supply(plant):
         assess_plant(bare, model="extended")
 
 
+@pytest.mark.slow
 def test_assess_command_json_has_the_documented_keys():
     result = subprocess.run([sys.executable, "-m", "pneumo_twin", "assess", "--format", "json"],
                             capture_output=True, text=True, timeout=300,

@@ -92,7 +92,7 @@ def test_stamped_commands_reproduce_the_work_cycle(plant, units):
             cycle += command > 0.0
             live.push_command(j, time, command, cycle)
     records, _ = _play(live, [0.01])
-    for j, name in enumerate(live.unit_names):
+    for name in live.unit_names:
         assert [r.supply_port_mass for r in records[name][:CYCLES]] == pytest.approx(
             [r.supply_port_mass for r in ref_records[name][:CYCLES]], rel=1e-9)
     # the end marker: a RETRACT with the next cycle index closes the open cycle

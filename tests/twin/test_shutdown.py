@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(120)]
 
 NODES = {"nodes": 6,      # distribution, 3 actuators, controller, compressor
          "composed": 2}   # the machine, the compressor

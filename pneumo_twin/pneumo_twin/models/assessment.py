@@ -11,8 +11,9 @@ MODELS, EXTENDED_CYCLES.
 
 Notes
 -----
-Two supply models (``MODELS``). ``dtva``: each unit alone at the machine's constant p_s (the
-paper's DTVA model, Section 3). ``extended``: the whole machine co-simulated with its
+Two supply models (``MODELS``), named as ``Machine.supply_model``. ``ideal``: each unit alone
+at the machine's constant p_s (the paper's DTVA model, Section 3; ``dtva`` is accepted as an
+alias). ``extended``: the whole machine co-simulated with its
 regulator, pipes and vessel (Section 4.2, :mod:`pneumo_twin.models.machine`, line coupling),
 so its units share and disturb one supply; the air mass of a unit is the mean over its cycles
 after the first (``EXTENDED_CYCLES``: units with different periods never repeat exactly).
@@ -24,20 +25,25 @@ own cycle rate.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.measured import plant_specific_energy
+from pneumo_twin.models.parameters import ActuationUnit, Machine, Plant
 from pneumo_twin.physics.energy import (EnergyProjection, cycle_energy, energy_ratio,
                                         project_energy_for, steady_state_air_mass,
                                         unit_time_ratio)
 
 __all__ = ["UnitAssessment", "PlantAssessment", "assess_unit", "assess_machine_extended",
-           "assess_plant", "MODELS", "EXTENDED_CYCLES"]
+           "assess_plant", "MODELS", "MODEL_ALIASES", "EXTENDED_CYCLES"]
 
-MODELS = ("auto", "dtva", "extended")
+MODELS = ("auto", "ideal", "extended")
 """Supply models of the assessment: each machine's own, constant p_s, or the Section 4.2
 supply."""
+
+MODEL_ALIASES = {"dtva": "ideal"}
+"""Older spellings of ``MODELS`` entries still accepted (``assess --model dtva``)."""
 
 EXTENDED_CYCLES = 4
 """Cycles of every unit in an extended assessment; the first (from rest) is not counted."""
@@ -73,9 +79,9 @@ class UnitAssessment:
     beta_orifice_conductance: float
     supply_pressure: float
     projection: EnergyProjection = field(repr=False)
-    model: str = "dtva"
+    model: str = "ideal"
 
-    def as_dict(self):
+    def as_dict(self) -> dict:
         """The figures keyed ``name_unit`` (the ``pneumo-twin assess`` JSON keys)."""
         out = {
             "machine": self.machine, "unit": self.unit, "load_case": self.load_case,
@@ -115,7 +121,7 @@ class PlantAssessment:
     specific_energy: float
     distribution_pressure: float
 
-    def totals(self, machine=None):
+    def totals(self, machine: str | None = None) -> dict:
         """Sums over the units of ``machine`` (or the plant): per cycle [kg, J], per hour and
         per year [kWh], and cost per year when a tariff is configured."""
         units = [u for u in self.units if machine is None or u.machine == machine]
@@ -134,12 +140,13 @@ class PlantAssessment:
         return out
 
     @property
-    def machines(self):
+    def machines(self) -> list[str]:
         """Machine names in configuration order."""
         return list(dict.fromkeys(u.machine for u in self.units))
 
 
-def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
+def assess_unit(plant: Plant, machine: Machine, unit: ActuationUnit, specific_energy: float, *,
+                simulate: Callable | None = None) -> UnitAssessment:
     """Assess one unit of ``plant`` at the machine's constant supply pressure.
 
     Parameters
@@ -168,7 +175,7 @@ def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
 
     result = simulate(unit, plant.ambient, machine.supply_pressure, machine.supply_temperature)
     return _assessment(
-        plant, machine, unit, result.unit, specific_energy, model="dtva",
+        plant, machine, unit, result.unit, specific_energy, model="ideal",
         supply_port_mass=result.supply_mass, chamber_mass=result.chamber_beta_discharged_mass,
         period=result.period, forward_motion_time=result.forward_motion_time,
         backward_motion_time=result.backward_motion_time,
@@ -176,7 +183,8 @@ def assess_unit(plant, machine, unit, specific_energy, *, simulate=None):
         residual_beta_pressure=result.residual_chamber_pressure_beta)
 
 
-def assess_machine_extended(plant, machine, specific_energy, *, cycles=EXTENDED_CYCLES):
+def assess_machine_extended(plant: Plant, machine: Machine, specific_energy: float, *,
+                            cycles: int = EXTENDED_CYCLES) -> list[UnitAssessment]:
     """Assess every unit of ``machine`` with its Section 4.2 supply, co-simulated as a whole.
 
     Parameters
@@ -212,7 +220,7 @@ def assess_machine_extended(plant, machine, specific_energy, *, cycles=EXTENDED_
     for unit, resolved in zip(machine.units, simulation.units):
         records = result.cycles[unit.name][1:int(cycles)]
 
-        def mean(name):
+        def mean(name, records=records):
             return float(np.mean([getattr(record, name) for record in records]))
         out.append(_assessment(
             plant, machine, unit, resolved, specific_energy, model="extended",
@@ -272,7 +280,8 @@ def _warn_weak_supply(machine, temperature):
                 stacklevel=3)
 
 
-def assess_plant(plant, *, progress=None, model="auto"):
+def assess_plant(plant: Plant, *, progress: Callable[[int, int, str], None] | None = None,
+                 model: str = "auto") -> PlantAssessment:
     """Assess every unit of ``plant``.
 
     Parameters
@@ -282,8 +291,9 @@ def assess_plant(plant, *, progress=None, model="auto"):
     progress : callable, optional
         ``progress(done, total, label)`` called before each unit (each extended machine) and
         at the end.
-    model : {"auto", "dtva", "extended"}
-        Supply model (``MODELS``); ``auto``: each machine's ``supply_model``.
+    model : {"auto", "ideal", "extended"}
+        Supply model (``MODELS``; ``"dtva"`` is an alias of ``"ideal"``); ``auto``: each
+        machine's ``supply_model``.
 
     Returns
     -------
@@ -300,6 +310,7 @@ def assess_plant(plant, *, progress=None, model="auto"):
         For each unit whose supply (regulator and supply pipe) is weak enough for DTVA to
         misestimate its E_c by more than 5 % (``supply_network.dtva_misestimates``).
     """
+    model = MODEL_ALIASES.get(model, model)
     if model not in MODELS:
         raise DomainError("model", model, "one of " + ", ".join(MODELS))
     specific_energy = plant_specific_energy(plant)

@@ -461,7 +461,7 @@ def identifiability_flags(names, values, sigmas, correlation, at_bound=None):
         |r| > 0.95 with ..."``, joined by ``"; "``.
     """
     flags = []
-    for i, name in enumerate(names):
+    for i in range(len(names)):
         reasons = ["at bound"] if at_bound is not None and at_bound[i] else []
         relative = sigmas[i] / abs(values[i]) if values[i] != 0 else math.inf
         if not math.isfinite(relative) or relative > MAX_RELATIVE_UNCERTAINTY:
