@@ -6,12 +6,15 @@ Usage::
                       [--cycles N | --duration S]
                       [--report DIR] [--set TARGET:NAME=VALUE ...]
                       [--record [--record-dir DIR]] [--quiet]
+                      [--machines NAME[,NAME...]] [--compressor]
 
 The command parses the arguments; the plant library (``pneumo_twin.plant``) starts, watches and
 stops the nodes (``plant.runner.PlantRunner``), records them (``plant.recording``) and writes
 the report (``plant.report``: report.json and PNG plots, written atomically).
 
 ``--set TARGET:NAME=VALUE`` sets a node parameter (``plant.specs.parse_settings``).
+Across hosts (``--machines``, ``--compressor``): one host starts only the listed machines' nodes
+and/or the compressor (``plant.selection``); DDS joins the hosts.
 Recording (``--record``; on by default in ``pneumo-twin run``) writes a rosbag2 MCAP bag of
 every twin topic and ``/diagnostics`` into ``--record-dir`` (default ``<report>/bag``, else
 ``pneumo_bag_<date-time>``); report.json compares its counts per topic with what the nodes
@@ -69,6 +72,11 @@ def add_plant_arguments(parser, default_duration=None, default_record=False):
                         help="bag directory to create (implies --record; default "
                              "<report folder>/bag, else pneumo_bag_<date-time>)")
     parser.set_defaults(record_by_default=default_record)
+    parser.add_argument("--machines", metavar="NAME[,NAME...]",
+                        help="start only these machines' nodes (actuators, distribution, "
+                             "controller); with --compressor also the compressor")
+    parser.add_argument("--compressor", action="store_true",
+                        help="start the plant's compressor node (alone, without --machines)")
     parser.add_argument("--quiet", action="store_true", help="no live table")
 
 
@@ -100,6 +108,8 @@ def record_dir_of(args, report_dir):
 
 def start_runner(args, config_path, plant, log_dir=None, record_dir=None):
     """A ``PlantRunner`` from parsed arguments (exits with a one-line error on bad ones)."""
+    from pneumo_twin.plant.selection import parse_machines
+
     try:
         settings = parse_settings(args.set)
         processes = (args.processes if args.processes is not None
@@ -108,7 +118,8 @@ def start_runner(args, config_path, plant, log_dir=None, record_dir=None):
                              duration=args.duration, settings=settings,
                              print_table=not args.quiet, supply_model=args.supply_model,
                              grid_spacing=args.grid_spacing, log_dir=log_dir,
-                             record_dir=record_dir, layout=args.layout)
+                             record_dir=record_dir, layout=args.layout,
+                             machines=parse_machines(args.machines), compressor=args.compressor)
     except ValueError as error:
         fail(error)
     return runner

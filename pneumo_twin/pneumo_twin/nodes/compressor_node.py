@@ -18,7 +18,9 @@ Publishes:
 - ``/diagnostics`` at ~1 Hz; at once at ERROR level, naming the unit, when a unit's draw
   publisher loses liveliness (QoS liveliness event: a killed process is noticed within the
   lease ``interface.LIVELINESS_LEASE_S``). The unit's mass so far stays in the totals and the
-  other units are served as before.
+  other units are served as before. At WARN level, naming machine and unit, the units of the
+  configuration not seen ``missing_grace_s`` after the start (``plant.presence``: a host not
+  started, on another domain, or not discovered).
 
 Offers: CompressorNode, PARAMS, main.
 """
@@ -26,6 +28,7 @@ Offers: CompressorNode, PARAMS, main.
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -40,6 +43,7 @@ from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock
                                       node_main, range_check_callback)
 from pneumo_twin.physics.compressor import inlet_density
 from pneumo_twin.physics.energy import JOULES_PER_KWH
+from pneumo_twin.plant.presence import UnitPresence
 
 __all__ = ["CompressorNode", "PARAMS", "main"]
 
@@ -52,6 +56,8 @@ PARAMS = (
           floats=(0.01, 100.0), read_only=False),
     Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
           floats=(0.1, 60.0), read_only=False),
+    Param("missing_grace_s", 30.0, "time after the start before a unit of the configuration "
+          "never seen is reported missing [s]", floats=(0.1, 3600.0)),
 )
 
 
@@ -99,6 +105,8 @@ class CompressorNode(Node):
         self._history = deque()      # (ROS time [s], aggregated mass [kg])
         self.cumulative_mass = 0.0
         self.draw_subs, self.report_subs = [], []
+        self.presence = UnitPresence([(m.name, u.name) for m, u in self.plant.units()],
+                                     values["missing_grace_s"], time.monotonic())
         for machine, unit in self.plant.units():
             key = (machine.name, unit.name)
             self.units[key] = _Unit(machine.name, unit.name, self.get_logger())
@@ -155,6 +163,7 @@ class CompressorNode(Node):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         unit.messages += 1
         unit.liveness.seen()
+        self.presence.seen(key)
         if stamp < unit.stamp_ns:
             return
         unit.stamp_ns = stamp
@@ -174,6 +183,8 @@ class CompressorNode(Node):
 
     def on_liveliness(self, key, info):
         change = self.units[key].liveness.update(info)
+        if info.alive_count > 0:
+            self.presence.seen(key)
         if change is None:
             return
         self.diagnostics.publish()
@@ -252,10 +263,17 @@ class CompressorNode(Node):
     def collect_diagnostics(self):
         lost = [u for u in self.units.values() if u.liveness.lost]
         ended = [u for u in self.units.values() if u.liveness.ended]
+        missing = self.presence.missing(time.monotonic())
+        missing_text = (f"not seen within {self.presence.grace_period:g} s of the start: "
+                        + ", ".join(f"unit {m}/{u}" for m, u in missing)) if missing else ""
         if lost:
             level = "ERROR"
-            message = "; ".join(f"unit {u.machine}/{u.name}: draw publisher lost (liveliness), "
-                                f"its mass so far kept ({u.cumulative:.6g} kg)" for u in lost)
+            message = "; ".join([f"unit {u.machine}/{u.name}: draw publisher lost (liveliness), "
+                                 f"its mass so far kept ({u.cumulative:.6g} kg)" for u in lost]
+                                + ([missing_text] if missing else []))
+        elif missing:
+            level = "WARN"
+            message = missing_text
         elif ended:
             level = "OK"
             message = (f"serving {len(self.units) - len(ended)} of {len(self.units)} units; "
@@ -266,7 +284,8 @@ class CompressorNode(Node):
         values = {"cumulative_mass": self.cumulative_mass,
                   "specific_energy": self.specific_energy,
                   "lost_units": ",".join(f"{u.machine}/{u.name}" for u in lost),
-                  "ended_units": ",".join(f"{u.machine}/{u.name}" for u in ended)}
+                  "ended_units": ",".join(f"{u.machine}/{u.name}" for u in ended),
+                  "missing_units": ",".join(f"{m}/{u}" for m, u in missing)}
         for u in self.units.values():
             values[f"{u.machine}/{u.name}.cumulative_mass"] = u.cumulative
             values[f"{u.machine}/{u.name}.messages"] = u.messages

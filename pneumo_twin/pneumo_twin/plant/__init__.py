@@ -11,4 +11,6 @@ call this package; the benchmarks and tests use it directly.
 - ``recording``: ``PlantRecording`` (the recorder process) and ``twin_topics``.
 - ``report``: ``report_data``, ``write_report`` (report.json and plots, written atomically),
   ``published_totals``.
+- ``selection``: ``select_specs``, the nodes one host starts (``--machines``, ``--compressor``).
+- ``presence``: ``UnitPresence``, the units of the configuration a compressor has not seen.
 """

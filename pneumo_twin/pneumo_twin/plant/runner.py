@@ -72,7 +72,10 @@ class PlantRunner:
 
     def __init__(self, plant, config_path, *, processes=False, cycles=None, duration=None,
                  settings=(), print_table=True, supply_model=None, grid_spacing=None,
-                 log_dir=None, out=sys.stdout, record_dir=None, layout="composed"):
+                 log_dir=None, out=sys.stdout, record_dir=None, layout="composed",
+                 machines=None, compressor=False):
+        from pneumo_twin.plant.selection import monitored_plant, select_specs
+
         if not processes and layout == "nodes":
             # one GIL: shorter distribution ticks keep the actuators' ticks on time
             settings = [("distribution", "rate", SINGLE_PROCESS_DISTRIBUTION_RATE)] \
@@ -84,10 +87,12 @@ class PlantRunner:
         self.cycles = cycles
         self.duration = duration
         self.out = out
-        self.specs = plant_specs(plant, self.config_path, cycles=cycles or 0,
-                                 settings=settings, supply_model=supply_model,
-                                 grid_spacing=grid_spacing, layout=layout)
-        self.monitor = Monitor(plant, print_table=print_table, out=out)
+        self.specs = select_specs(plant_specs(plant, self.config_path, cycles=cycles or 0,
+                                              settings=settings, supply_model=supply_model,
+                                              grid_spacing=grid_spacing, layout=layout),
+                                  machines, compressor)
+        self.monitor = Monitor(monitored_plant(plant, machines), print_table=print_table,
+                               out=out)
         self.children = []
         self.nodes = []
         self.stop_reason = None
@@ -185,7 +190,7 @@ class PlantRunner:
         import rclpy
 
         from pneumo_twin.errors import ConfigError, DomainError, SimulationError
-        from pneumo_twin.nodes.common import NodeStartError, make_executor
+        from pneumo_twin.nodes.common import RECORDER_ENV, NodeStartError, make_executor
         from pneumo_twin.records import RecordError
 
         self.context = rclpy.Context()
@@ -210,19 +215,21 @@ class PlantRunner:
                     RecordError) as error:
                 self.stop()
                 raise PlantError(str(error).splitlines()[0]) from None
-            if self.recording is not None:
+            if self.recording is not None or os.environ.get(RECORDER_ENV):
                 self._wait_for_recorder()
             for node in self._all_nodes():
                 self.executor.add_node(node)
 
     def _wait_for_recorder(self):
         """Hold the (not yet spun) nodes until the recorder matched their publishers."""
-        from pneumo_twin.nodes.common import RECORDER_WAIT_TIMEOUT, wait_for_recorder
+        from pneumo_twin.nodes.common import (RECORDER_ENV, RECORDER_WAIT_TIMEOUT,
+                                              wait_for_recorder)
 
+        recorder = self.recording.node_name if self.recording else os.environ[RECORDER_ENV]
         deadline = time.monotonic() + RECORDER_WAIT_TIMEOUT
         missing = []
         for node in self._all_nodes():
-            missing += wait_for_recorder(node, self.recording.node_name,
+            missing += wait_for_recorder(node, recorder,
                                          max(0.0, deadline - time.monotonic()), self._stop)
         if missing and not self._stop.is_set():
             print(f"pneumo-twin: warning: the recorder has not subscribed within "
