@@ -2,8 +2,9 @@
 
 Prints one JSON line per ``/diagnostics`` status of the compressor
 (``{"t": monotonic [s], "level": int, "message": str, "values": {...}}``), so the test sees
-what the compressor says as it says it; on SIGINT, ``{"publishers": {topic: count}}`` for every
-draw topic of the plant (the graph of its ROS domain), then exits.
+what the compressor says as it says it, and ``{"t": ..., "publishers": {topic: count}}`` for
+every draw topic of the plant (the graph of its ROS domain) whenever a count changes. Exits on
+SIGINT or SIGTERM.
 
 Usage: python observer.py CONFIG
 """
@@ -41,11 +42,15 @@ def main():
 
     node.create_subscription(DiagnosticArray, interface.DIAGNOSTICS_TOPIC, on_diagnostics,
                              interface.DIAGNOSTICS_QOS)
+    topics = [interface.supply_draw_topic(m.name, u.name) for m, u in plant.units()]
     print(json.dumps({"ready": time.monotonic()}), flush=True)
+    counts = None
     while not stop.is_set():
         rclpy.spin_once(node, timeout_sec=0.1)
-    topics = [interface.supply_draw_topic(m.name, u.name) for m, u in plant.units()]
-    print(json.dumps({"publishers": {t: node.count_publishers(t) for t in topics}}), flush=True)
+        now = {t: node.count_publishers(t) for t in topics}
+        if now != counts:
+            counts = now
+            print(json.dumps({"t": time.monotonic(), "publishers": counts}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

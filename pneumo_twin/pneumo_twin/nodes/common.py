@@ -357,8 +357,13 @@ class PublisherLiveness:
         return "lost"
 
     def _log(self, level, what):
-        if self.logger is not None:
-            getattr(self.logger, level)(f"{self.label} {what}")
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        if self.logger is None:
+            return
+        if level == "error":
+            self.logger.error(f"{self.label} {what}")
+        else:
+            self.logger.info(f"{self.label} {what}")
 
 
 class Diagnostics:
