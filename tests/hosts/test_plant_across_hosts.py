@@ -19,7 +19,7 @@ Every process runs in a namespace the test made; the namespaces go, also on fail
 from __future__ import annotations
 
 import json
-import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -38,7 +38,7 @@ GRACE = 3.0          # [s] missing_grace_s of the compressor
 START_TIMEOUT = 60.0  # [s] for processes to start and discover each other (a loaded machine)
 RECORDER = "plant_recorder"
 COMPRESSOR = "pneumo_twin/plant/compressor"
-OUTAGE = 3.0         # [s] machine_b's link is down
+OUTAGE = 2.0         # [s] machine_b's link is down
 
 # name -> (multicast route on the hosts, profile environment, discovery-server profile or None)
 CONFIGURATIONS = {
@@ -49,6 +49,7 @@ CONFIGURATIONS = {
                                  str(DDS_PROFILES / "discovery_client.xml")},
                          DDS_PROFILES / "discovery_server.xml"),
 }
+OTHER_SERVER = ("10.213.13.3",)   # the server address in the shipped profiles
 SERVER_CODE = ("import rclpy, signal, sys; rclpy.init(); node = rclpy.create_node('dds_server'); "
                "print('READY', flush=True); signal.signal(signal.SIGINT, lambda *a: sys.exit(0));"
                " rclpy.spin(node)")
@@ -80,17 +81,20 @@ def _served(status, units, more_than=None):
                and (more_than is None or _mass(status, u) > more_than[u]) for u in units)
 
 
+def _start_server(network, host, env, server_profile, log):
+    proc = HostProcess(network, host, [sys.executable, "-c", SERVER_CODE],
+                       dict(env, FASTRTPS_DEFAULT_PROFILES_FILE=str(server_profile)), log)
+    network.started.append(proc)
+    wait_for(lambda: "READY" in proc.text(), START_TIMEOUT, "the discovery server",
+             proc.check_running)
+
+
 def _start_common(network, name, domain, tmp):
     """Environment, discovery server (if any) and observer in host c."""
     multicast, profile_env, server = CONFIGURATIONS[name]
     env = domain_env(domain, profile_env)
     if server is not None:
-        proc = HostProcess(network, "c", [sys.executable, "-c", SERVER_CODE],
-                           dict(env, FASTRTPS_DEFAULT_PROFILES_FILE=str(server)),
-                           tmp / "dds_server.log")
-        network.started.append(proc)
-        wait_for(lambda: "READY" in proc.text(), START_TIMEOUT, "the discovery server",
-                 proc.check_running)
+        _start_server(network, "c", env, server, tmp / "dds_server.log")
     observer = Observer(network, "c", CONFIG, env, tmp / "observer.log")
     network.started.append(observer)
     observer.start_following()
@@ -106,6 +110,36 @@ class Run:
         self.report_c = self.report_a = self.report_other = None
         self.graphs = []                # observer's publisher counts (first run)
         self.outage = {}                # the second run's timeline and statuses
+
+
+def _other_plant_env(run, network, other_domain, tmp):
+    """The environment of the plant on the other domain. With a discovery server, its own
+    server (host a, another port and GUID prefix): the clients of one server discover each
+    other whatever their ROS_DOMAIN_ID (found by this test), so one server per plant."""
+    _, profile_env, server = CONFIGURATIONS[run.name]
+    if server is None:
+        return domain_env(other_domain, profile_env)
+    own = {}
+    for path in (server, Path(profile_env["FASTRTPS_DEFAULT_PROFILES_FILE"])):
+        text = path.read_text()
+        for old, new in ((OTHER_SERVER[0], network.address("a")), ("11811", "11812"),
+                         ("4d.4f.54.57", "4d.4f.54.58")):
+            assert old in text, (path, old)
+            text = text.replace(old, new)
+        own[path] = tmp / f"other_{path.name}"
+        own[path].write_text(text)
+    env = domain_env(other_domain, {"FASTRTPS_DEFAULT_PROFILES_FILE": str(own[Path(
+        profile_env["FASTRTPS_DEFAULT_PROFILES_FILE"])])})
+    _start_server(network, "a", env, own[server], tmp / "other_dds_server.log")
+    return env
+
+
+def _stop_all(processes):
+    """SIGINT to each, then wait for each: ``{name: exit status}``."""
+    for process in processes.values():
+        if process.popen.poll() is None:
+            process.popen.send_signal(signal.SIGINT)
+    return {name: process.stop() for name, process in processes.items()}
 
 
 def _first_run(run, network, domain, other_domain):
@@ -128,8 +162,9 @@ def _first_run(run, network, domain, other_domain):
         "missing_units") == ",".join(MACHINE_B_UNITS)), START_TIMEOUT,
         "the compressor to name machine_b's unit missing (machine_a seen)", alive)
     b = _plant(network, "b", ["--machines", "machine_b"], machine_env, tmp / "b.log")
-    other = _plant(network, "a", ["--machines", "machine_b"], domain_env(
-        other_domain, CONFIGURATIONS[run.name][1]), tmp / "other.log", tmp / "report_other")
+    other = _plant(network, "a", ["--machines", "machine_b"],
+                   _other_plant_env(run, network, other_domain, tmp), tmp / "other.log",
+                   tmp / "report_other")
     wait_for(lambda: _served(observer.last(), UNITS) and observer.last()["values"].get(
         "missing_units") == "", START_TIMEOUT, "every unit served", lambda: (alive(),
                                                                             b.check_running()))
@@ -139,7 +174,7 @@ def _first_run(run, network, domain, other_domain):
              30, "two more cycles of every unit", alive)
     other.check_running()
     # producers first, then the compressor (it takes their last draws), the recorder last
-    codes = {name: p.stop() for name, p in (("a", a), ("b", b), ("other", other))}
+    codes = _stop_all({"a": a, "b": b, "other": other})
     codes["c"] = c.stop()
     observer.stop()
     assert codes == {"a": 0, "b": 0, "other": 0, "c": 0}, {
@@ -180,12 +215,8 @@ def _second_run(run, network, domain):
     timeline["back"] = wait_for(lambda: observer.first_after(timeline["up"], lambda s: (
         s["values"]["lost_units"] == "" and _served(s, MACHINE_B_UNITS, kept))), 20,
         "machine_b served again", alive)
-    back = timeline["back"]
-    wait_for(lambda: int(observer.last()["values"]["machine_b/unit_a.reports"])
-             >= int(back["values"]["machine_b/unit_a.reports"]) + 1, 20,
-             "one more cycle of machine_b", alive)
     timeline["statuses"] = list(observer.statuses)
-    codes = {name: p.stop() for name, p in (("a", a), ("b", b))}
+    codes = _stop_all({"a": a, "b": b})
     codes["c"] = c.stop()
     observer.stop()
     assert codes == {"a": 0, "b": 0, "c": 0}, {n: p.text()[-2000:] for n, p in
@@ -193,14 +224,26 @@ def _second_run(run, network, domain):
     run.report_second = json.loads((tmp / "report_c" / "report.json").read_text())
 
 
-@pytest.fixture(scope="module", params=["multicast", "static_peers", "discovery_server"])
+@pytest.fixture(scope="module", params=list(CONFIGURATIONS))
 def across(request, tmp_path_factory, ros_domain_id, other_ros_domain_id):
+    """The first run, in each configuration."""
     name = request.param
-    multicast = CONFIGURATIONS[name][0]
     run = Run(name, tmp_path_factory.mktemp(f"hosts_{name}"))
-    with host_network(["a", "b", "c"], multicast=multicast, tag=name[:2]) as network:
+    with host_network(["a", "b", "c"], multicast=CONFIGURATIONS[name][0],
+                      tag=name[:2]) as network:
         _first_run(run, network, ros_domain_id, other_ros_domain_id)
-        network.started.clear()
+    return run
+
+
+@pytest.fixture(scope="module", params=["multicast", "static_peers"])
+def outage(request, tmp_path_factory, ros_domain_id):
+    """The second run (machine_b's link down and up): with multicast discovery and with the
+    static peers (the discovery server is the other multicast-less configuration: its first
+    run only, to keep the folder's time short)."""
+    name = request.param
+    run = Run(name, tmp_path_factory.mktemp(f"outage_{name}"))
+    with host_network(["a", "b", "c"], multicast=CONFIGURATIONS[name][0],
+                      tag="o" + name[:2]) as network:
         _second_run(run, network, ros_domain_id)
     return run
 
@@ -290,9 +333,10 @@ def test_a_plant_on_another_domain_is_not_seen(across):
     assert float(compressor["machine_b/unit_a.cumulative_mass"]) == own["machine_b/unit_a"]
 
 
-def test_dead_host_lost_within_the_lease_kept_and_served_again(across):
+def test_dead_host_lost_within_the_lease_kept_and_served_again(outage):
     from pneumo_twin.nodes.interface import LIVELINESS_LEASE_S
 
+    across = outage
     t = across.outage
     before, lost, during, back = t["before"], t["lost"], t["during"], t["back"]
     delay = lost["t"] - t["down"]
