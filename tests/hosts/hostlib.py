@@ -53,6 +53,7 @@ class HostProcess:
     def __init__(self, network, host, argv, env, log):
         self.log = Path(log)
         self.argv = list(map(str, argv))
+        self.interrupted = False
         with open(self.log, "w") as out:
             self.popen = subprocess.Popen(network.command(host, *self.argv), env=env,
                                           stdin=subprocess.DEVNULL, stdout=out,
@@ -67,10 +68,16 @@ class HostProcess:
             pytest.fail(f"{' '.join(self.argv[:4])} exited with {code}:\n{self.text()[-3000:]}",
                         pytrace=False)
 
-    def stop(self, timeout=STOP_TIMEOUT):
-        """SIGINT, wait; SIGKILL after ``timeout`` [s]. Returns the exit status."""
-        if self.popen.poll() is None:
+    def interrupt(self):
+        """SIGINT, once (a second one would end a plant in the middle of its clean stop)."""
+        if self.popen.poll() is None and not self.interrupted:
             self.popen.send_signal(signal.SIGINT)
+            self.interrupted = True
+
+    def stop(self, timeout=STOP_TIMEOUT):
+        """SIGINT (once), wait; SIGKILL after ``timeout`` [s]. Returns the exit status."""
+        if self.popen.poll() is None:
+            self.interrupt()
             try:
                 self.popen.wait(timeout=timeout)
             except subprocess.TimeoutExpired:

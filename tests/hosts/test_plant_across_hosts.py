@@ -19,7 +19,6 @@ Every process runs in a namespace the test made; the namespaces go, also on fail
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import time
 from pathlib import Path
@@ -137,8 +136,7 @@ def _other_plant_env(run, network, other_domain, tmp):
 def _stop_all(processes):
     """SIGINT to each, then wait for each: ``{name: exit status}``."""
     for process in processes.values():
-        if process.popen.poll() is None:
-            process.popen.send_signal(signal.SIGINT)
+        process.interrupt()
     return {name: process.stop() for name, process in processes.items()}
 
 
