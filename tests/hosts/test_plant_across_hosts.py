@@ -160,9 +160,10 @@ def _first_run(run, network, domain, other_domain):
         "missing_units") == ",".join(MACHINE_B_UNITS)), START_TIMEOUT,
         "the compressor to name machine_b's unit missing (machine_a seen)", alive)
     b = _plant(network, "b", ["--machines", "machine_b"], machine_env, tmp / "b.log")
-    other = _plant(network, "a", ["--machines", "machine_b"],
-                   _other_plant_env(run, network, other_domain, tmp), tmp / "other.log",
-                   tmp / "report_other")
+    other = HostProcess(network, "a", ["pneumo-twin", "plant", CONFIG, "--machines",
+                                       "machine_b", "--report", tmp / "report_other"],
+                        _other_plant_env(run, network, other_domain, tmp), tmp / "other.log")
+    network.started.append(other)       # its live table shows its cycles
     wait_for(lambda: _served(observer.last(), UNITS) and observer.last()["values"].get(
         "missing_units") == "", START_TIMEOUT, "every unit served", lambda: (alive(),
                                                                             b.check_running()))
@@ -170,7 +171,8 @@ def _first_run(run, network, domain, other_domain):
     wait_for(lambda: all(int(observer.last()["values"][f"{u}.reports"])
                          >= int(start["values"][f"{u}.reports"]) + 2 for u in UNITS),
              30, "two more cycles of every unit", alive)
-    other.check_running()
+    wait_for(lambda: "machine_b/unit_a" in other.text(), START_TIMEOUT,
+             "a cycle of the plant on the other domain", lambda: (alive(), other.check_running()))
     # producers first, then the compressor (it takes their last draws), the recorder last
     codes = _stop_all({"a": a, "b": b, "other": other})
     codes["c"] = c.stop()
