@@ -18,6 +18,9 @@ BENCHMARKS = {
               "ROS plant twin: CPU per actuator node, units kept in real time"),
     "bag": ("pneumo_twin.bench.bag_bench",
             "MCAP recorder throughput: messages/s and MB/s without drops"),
+    "hosts": ("pneumo_twin.bench.hosts_bench",
+              "publish-to-receive latency of SupplyDraw and CycleReport across network "
+              "namespaces (hosts) vs one host; needs root"),
 }
 
 
