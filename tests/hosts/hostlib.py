@@ -9,12 +9,15 @@ started in its hosts, and the observer's lines.
   stop it, SIGKILL after that.
 - ``Observer``: ``observer.py`` in a host, its JSON lines gathered by a thread.
 - ``wait_for(predicate, timeout, what)``: fails the test on timeout.
+- ``clock_offset_env(directory, offset)``: the environment of a process whose wall clock is
+  ``offset`` seconds off (``clock_offset.c``, an LD_PRELOAD shim built with ``cc``).
 """
 from __future__ import annotations
 
 import contextlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -166,3 +169,19 @@ def domain_env(domain_id, profile_env):
         env.pop(name, None)
     env.update(profile_env)
     return env
+
+
+def clock_offset_env(directory, offset):
+    """``{LD_PRELOAD, PNEUMO_CLOCK_OFFSET_NS}`` for a process whose CLOCK_REALTIME reads
+    ``offset`` [s] off; ``{}`` for 0. Skips the test where no C compiler builds the shim."""
+    if not offset:
+        return {}
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        pytest.skip("no C compiler (cc) to build the clock-offset shim")
+    library = Path(directory) / "clock_offset.so"
+    if not library.exists():
+        subprocess.run([compiler, "-shared", "-fPIC", "-O2", "-o", str(library),
+                        str(HERE / "clock_offset.c"), "-ldl", "-lpthread"], check=True,
+                       timeout=60)
+    return {"LD_PRELOAD": str(library), "PNEUMO_CLOCK_OFFSET_NS": str(int(offset * 1e9))}

@@ -25,7 +25,8 @@ from pathlib import Path
 
 import pytest
 
-from hostlib import DDS_PROFILES, HERE, HostProcess, Observer, domain_env, host_network, wait_for
+from hostlib import (DDS_PROFILES, HERE, HostProcess, Observer, clock_offset_env, domain_env,
+                     host_network, wait_for)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
 
@@ -48,6 +49,9 @@ CONFIGURATIONS = {
                                  str(DDS_PROFILES / "discovery_client.xml")},
                          DDS_PROFILES / "discovery_server.xml"),
 }
+# machine_b's wall clock in the first run, off by [s]: every check holds with a host whose
+# clock is wrong (the compressor compares the stamps of one unit only, never across hosts)
+CLOCK_OFFSET_B = {"multicast": 0.0, "static_peers": 90.0, "discovery_server": -3600.0}
 OTHER_SERVER = ("10.213.13.3",)   # the server address in the shipped profiles
 SERVER_CODE = ("import rclpy, signal, sys; rclpy.init(); node = rclpy.create_node('dds_server'); "
                "print('READY', flush=True); signal.signal(signal.SIGINT, lambda *a: sys.exit(0));"
@@ -159,7 +163,9 @@ def _first_run(run, network, domain, other_domain):
     run.missing = wait_for(lambda: observer.first_after(0, lambda s: s["values"].get(
         "missing_units") == ",".join(MACHINE_B_UNITS)), START_TIMEOUT,
         "the compressor to name machine_b's unit missing (machine_a seen)", alive)
-    b = _plant(network, "b", ["--machines", "machine_b"], machine_env, tmp / "b.log")
+    b = _plant(network, "b", ["--machines", "machine_b"],
+               dict(machine_env, **clock_offset_env(run.root, CLOCK_OFFSET_B[run.name])),
+               tmp / "b.log")
     other = HostProcess(network, "a", ["pneumo-twin", "plant", CONFIG, "--machines",
                                        "machine_b", "--report", tmp / "report_other"],
                         _other_plant_env(run, network, other_domain, tmp), tmp / "other.log")
@@ -363,3 +369,16 @@ def test_dead_host_lost_within_the_lease_kept_and_served_again(outage):
         assert float(compressor[f"{unit}.cumulative_mass"]) == own[unit], unit
     masses = [_mass(s, "machine_b/unit_a") for s in t["statuses"]]
     assert all(x <= y for x, y in zip(masses, masses[1:]))
+
+
+def test_a_machine_whose_clock_is_off_is_served_alike(across):
+    """machine_b's stamps are off by its clock's offset (the shim took effect), and the
+    energy and recording checks above hold for it all the same."""
+    units = across.report_c["units"]
+    a_end = units["machine_a/unit_a"]["cycles"][-1]["end_time"]
+    b_end = units["machine_b/unit_a"]["cycles"][-1]["end_time"]
+    offset = CLOCK_OFFSET_B[across.name]
+    # both ran until the same stop, within a few cycles of each other
+    assert abs((b_end - a_end) - offset) < 10.0, (b_end - a_end, offset)
+    own, compressor = _final_masses(across.report_c)
+    assert float(compressor["machine_b/unit_a.cumulative_mass"]) == own["machine_b/unit_a"]
