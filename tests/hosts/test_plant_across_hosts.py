@@ -351,11 +351,12 @@ def test_dead_host_lost_within_the_lease_kept_and_served_again(outage):
     assert delay <= LIVELINESS_LEASE_S + 1.0
     assert lost["level"] == 2 and "machine_b/unit_a" in lost["message"]
     assert not any(u in lost["message"] for u in MACHINE_A_UNITS)
-    # kept: machine_b's mass unchanged from the last draw before the loss to the end of the
-    # outage; served: machine_a's grew meanwhile
+    # kept: machine_b's mass unchanged from the loss to the end of the outage, the value the
+    # ERROR names; served: machine_a's grew meanwhile
     outage = [s for s in t["statuses"] if lost["t"] <= s["t"] <= during["t"]]
-    assert len({_mass(s, "machine_b/unit_a") for s in outage}) == 1
-    assert _mass(during, "machine_b/unit_a") >= _mass(before, "machine_b/unit_a") > 0
+    assert {_mass(s, "machine_b/unit_a") for s in outage} == {_mass(lost, "machine_b/unit_a")}
+    assert f"{_mass(lost, 'machine_b/unit_a'):.6g} kg" in lost["message"]
+    assert _mass(before, "machine_b/unit_a") > 0
     for unit in MACHINE_A_UNITS:
         assert _mass(during, unit) > _mass(lost, unit)
     # the plant's mass is the sum of the units' at every status: machine_b's kept in it
@@ -364,11 +365,11 @@ def test_dead_host_lost_within_the_lease_kept_and_served_again(outage):
     assert back["level"] == 0
     # no mass counted twice: what the compressor holds at the end is each actuator's own
     # cumulative draw, also for machine_b, whose draws of the outage arrived late or not at all
+    # (the net mass through a valve's supply port can step back a little: backflow)
     own, compressor = _final_masses(across.report_second)
     for unit in UNITS:
         assert float(compressor[f"{unit}.cumulative_mass"]) == own[unit], unit
-    masses = [_mass(s, "machine_b/unit_a") for s in t["statuses"]]
-    assert all(x <= y for x, y in zip(masses, masses[1:]))
+    assert float(compressor["cumulative_mass"]) == sum(own[u] for u in UNITS)
 
 
 def test_a_machine_whose_clock_is_off_is_served_alike(across):
