@@ -272,10 +272,8 @@ def test_compressor_names_the_units_of_a_host_not_started(across):
     assert "machine_b/unit_a" in status["message"]
     assert not any(u in status["message"] for u in MACHINE_A_UNITS)
     assert all(status["values"][f"{u}.alive"] == "True" for u in MACHINE_A_UNITS)
-    # only after the grace period: never before the compressor had been up that long
-    first_warn = next(s for s in across.statuses_first if s["values"].get("missing_units"))
-    first_any = across.statuses_first[0]
-    assert first_warn["t"] - first_any["t"] >= GRACE - 1.5, (first_warn, first_any)
+    # (the grace period itself: tests/hosts/test_selection.py; the observer in host c may
+    # match the compressor after it has passed)
 
 
 def test_plant_energy_is_the_sum_of_both_machines_units(across):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from pneumo_twin.commands.plant import plant_specs
+from pneumo_twin.plant.specs import plant_specs
 from pneumo_twin.config import load_plant
 from pneumo_twin.plant.presence import UnitPresence
 from pneumo_twin.plant.selection import SelectionError, parse_machines, select_specs
@@ -29,11 +29,16 @@ class _Spec:
 
 
 def _generated_plant(rng, n_machines):
-    """The specs of a plant of ``n_machines`` machines of 1-4 units, in plant_specs' order."""
+    """The specs of a plant of ``n_machines`` machines of 1-4 units, in plant_specs' order
+    (nodes layout, or composed: one ``machine`` spec per machine)."""
     specs, names = [], []
+    composed = rng.random() < 0.5     # one machine process, as the composed layout has
     for m in range(n_machines):
         name = f"m{m}_{rng.randrange(1000)}"
         names.append(name)
+        if composed:
+            specs.append(_Spec("machine", f"{name}_distribution", name))
+            continue
         specs.append(_Spec("distribution", f"{name}_distribution", name))
         for u in range(rng.randint(1, 4)):
             specs.append(_Spec("actuator", f"{name}_u{u}_actuator", name))
