@@ -106,13 +106,18 @@ class Observer(HostProcess):
 
     def _follow(self):
         with open(self.log) as stream:
+            pending = ""
             while True:
-                line = stream.readline()
-                if not line:
+                chunk = stream.readline()
+                if not chunk:
                     if self.popen.poll() is not None:
                         return
                     time.sleep(0.01)
                     continue
+                pending += chunk
+                if not pending.endswith("\n"):       # a line still being written
+                    continue
+                line, pending = pending, ""
                 if not line.startswith("{"):
                     continue
                 item = json.loads(line)

@@ -311,7 +311,9 @@ def test_recorder_in_host_c_holds_every_message_of_both_machines(across):
     published, recorded = bag["published_counts"], bag["message_counts"]
     for unit in UNITS:
         machine, name = unit.split("/")
-        for topic in ("valve_command", "state", "supply_draw", "supply", "cycle_report"):
+        # (valve_command and supply: in the nodes layout; a composed machine couples its
+        # units and supply inside its process)
+        for topic in ("state", "supply_draw", "cycle_report"):
             key = f"/{machine}/{name}/{topic}"
             assert published.get(key, 0) > 0, key
     for machine in ("machine_a", "machine_b"):
