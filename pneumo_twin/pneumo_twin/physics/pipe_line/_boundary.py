@@ -16,7 +16,8 @@ from pneumo_twin.physics.pipe_line._layout import (
     _EF_C_B, _EF_DPC_A, _EF_DPC_B, _EF_F1, _EF_F2, _EF_F3, _EF_M_A, _EF_M_B, _EF_P, _EF_Q,
     _EF_Q_S, _EF_QA, _EF_QA_S, _EF_QB, _EF_QB_S, _EF_T, _EF_T_IN, _EF_U, _EI_FLOW, _EI_KIND,
     _EI_PIPE, _EI_VOL_A, _EI_VOL_B, _END_FLOW, _END_ORIFICE, _END_VOLUME, _G1, _GAMMA, _HALF_G1,
-    _JIT, _OK, _PF_AREA, _PI_CELLS, _PI_FIRST, _PRESSURE_EXPONENT, _R, _SONIC_OUT, _TWO_OVER_G1, _VF_P, _VF_P_S, _VF_QE, _VF_QE_S, _VF_QM, _VF_QM_S, _VF_T, _VF_T_S)
+    _JIT, _OK, _PF_AREA, _PI_CELLS, _PI_FIRST, _PRESSURE_EXPONENT, _R, _SONIC_OUT, _TWO_OVER_G1,
+    _VF_P, _VF_P_S, _VF_QE, _VF_QE_S, _VF_QM, _VF_QM_S, _VF_T, _VF_T_S)
 from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP, _mass_flow
 
 _FACE_VOLUME, _FACE_FLOW, _FACE_ORIFICE = range(3)
