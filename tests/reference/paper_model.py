@@ -157,6 +157,14 @@ class PaperModel:
 
         low, high = sorted((0.0, q_wave))
         q = brentq(residual, low, high, xtol=1e-300, rtol=1e-15, maxiter=500)
+        # The pipe end passes at most its sonic flow: the simple wave from the state of wave
+        # pressure p_w at rest to the sonic exit u = c carries
+        # q* = gamma (2 / (gamma + 1))^((gamma + 1) / (gamma - 1)) p_w A / a = 0.4689 p_w / Z.
+        gamma = GAMMA
+        choked = gamma * (2.0 / (gamma + 1.0)) ** ((gamma + 1.0) / (gamma - 1.0)) * p_s \
+            / impedance
+        if q > choked:
+            return choked, self._port_flow(p_s - impedance * choked, t_s, p_p, t_p)[1]
         return self._port_flow(max(p_s - impedance * q, floor), t_s, p_p, t_p)
 
     # -- Eq. 1 ------------------------------------------------------------------------------
