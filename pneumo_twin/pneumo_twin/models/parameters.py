@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, field
 
 from pneumo_twin.errors import DomainError
@@ -30,10 +31,49 @@ __all__ = [
 _REQUIRED = dataclasses.MISSING
 
 
-def quantity(unit, *, gt=None, ge=None, lt=None, le=None, default=_REQUIRED, doc=""):
-    """A numeric dataclass field with a unit and bounds (``None`` default means optional)."""
+def quantity(unit, *, gt=None, ge=None, lt=None, le=None, default=_REQUIRED, doc="",
+             difference=False):
+    """A numeric dataclass field with a unit and bounds (``None`` default means optional).
+
+    ``difference``: a pressure difference [Pa] (neither absolute nor gauge), so the loader
+    accepts ``"0.2 bar"`` for it and refuses ``bar(a)``/``bar(g)``.
+    """
     bounds = {"gt": gt, "ge": ge, "lt": lt, "le": le}
-    return field(default=default, metadata={"unit": unit, "bounds": bounds, "doc": doc})
+    metadata = {"unit": unit, "bounds": bounds, "doc": doc}
+    if difference:
+        metadata["difference"] = True
+    return field(default=default, metadata=metadata)
+
+
+ROS_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+"""A name usable both as a ROS 2 node name and as one token of a topic name."""
+
+MAX_TOPIC_LENGTH = 247
+"""Longest fully qualified ROS 2 topic name (rmw: 255 - 8 characters) [-]."""
+
+MAX_NODE_NAME_LENGTH = 255
+"""Longest ROS 2 node name (rmw) [-]."""
+
+_LONGEST_TOPIC_SUFFIX = len("/valve_command")  # of /<machine>/<unit>/... (nodes/interface.py)
+_LONGEST_NODE_SUFFIX = len("_cycle_controller")
+
+
+def ros_name_problem(name):
+    """Why ``name`` cannot name a machine or unit (a ROS 2 node name and topic token), or None.
+
+    ROS 2 (rmw) allows ASCII letters, digits and underscores, not starting with a digit, and
+    not empty.
+    """
+    if not isinstance(name, str) or not name:
+        return "a non-empty name of letters, digits and underscores (a ROS 2 node and topic name)"
+    if ROS_NAME.match(name):
+        return None
+    if name[0].isdigit():
+        return "a name that does not start with a digit (ROS 2 node and topic names)"
+    bad = sorted({c for c in name if not (c.isascii() and (c.isalnum() or c == "_"))})
+    shown = " ".join(repr(c) for c in bad[:5])
+    return (f"a name of ASCII letters, digits and underscores only (ROS 2 node and topic names; "
+            f"not {shown})")
 
 
 def choice(*choices, default=_REQUIRED, doc=""):
@@ -122,7 +162,8 @@ class ValveWay(ParameterSet):
         "a throttle orifice may leave it out when a velocity target sets it")
     critical_pressure_ratio: float = quantity("-", gt=0, lt=1, doc="critical pressure ratio b")
     subsonic_index: float = quantity("-", gt=0, le=1, default=0.5, doc="subsonic index m")
-    cracking_pressure: float = quantity("Pa", ge=0, default=0.0, doc="cracking pressure dp_c")
+    cracking_pressure: float = quantity("Pa", ge=0, default=0.0, doc="cracking pressure dp_c",
+                                        difference=True)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -309,7 +350,8 @@ class Regulator(ParameterSet):
     relief_sonic_conductance: float = quantity("m^3/(s Pa)", gt=0, default=1e-9,
                                                doc="relief way C")
     proportional_band: float = quantity("Pa", gt=0, default=2e4,
-                                        doc="outlet pressure drop from closed to fully open")
+                                        doc="outlet pressure drop from closed to fully open",
+                                        difference=True)
     time_constant: float = quantity("s", gt=0, default=5e-3, doc="poppet response time")
 
 
@@ -349,6 +391,25 @@ class Machine(ParameterSet):
         problems = []
         if not self.units:
             problems.append(("units", [], "a list of at least one actuation unit"))
+        reason = ros_name_problem(self.name)
+        if reason:
+            problems.append(("name", self.name, reason))
+        for index, unit in enumerate(self.units):
+            reason = ros_name_problem(unit.name)
+            if reason:
+                problems.append((f"units[{index}].name", unit.name, reason))
+            elif not reason and ros_name_problem(self.name) is None:
+                topic = 2 + len(self.name) + len(unit.name) + _LONGEST_TOPIC_SUFFIX
+                node = len(self.name) + len(unit.name) + len("__actuator")
+                if topic > MAX_TOPIC_LENGTH or node > MAX_NODE_NAME_LENGTH:
+                    problems.append((f"units[{index}].name", unit.name,
+                                     f"shorter: with machine {self.name!r} its topic names "
+                                     f"reach {topic} characters (ROS 2 allows "
+                                     f"{MAX_TOPIC_LENGTH})"))
+        if len(self.name) + _LONGEST_NODE_SUFFIX > MAX_NODE_NAME_LENGTH:
+            longest = MAX_NODE_NAME_LENGTH - _LONGEST_NODE_SUFFIX
+            problems.append(("name", self.name, f"at most {longest} characters (ROS 2 node "
+                                                "names)"))
         names = [unit.name for unit in self.units]
         for name in sorted({n for n in names if names.count(n) > 1}):
             problems.append(("units", name, "unique unit names"))
@@ -441,8 +502,95 @@ class Plant(ParameterSet):
         names = [machine.name for machine in self.machines]
         for name in sorted({n for n in names if names.count(n) > 1}):
             problems.append(("machines", name, "unique machine names"))
+        for index, machine in enumerate(self.machines):
+            problems.extend((f"machines[{index}].{key}", value, constraint)
+                            for key, value, constraint in self._machine_problems(machine))
+        return problems
+
+    def _machine_problems(self, machine):
+        """Physically impossible supply and loads of one machine: ``(key, value, constraint)``."""
+        problems = []
+        p_d, p_a = self.distribution_pressure, self.ambient.pressure
+        if machine.supply_pressure > p_d:
+            problems.append(("supply_pressure", machine.supply_pressure,
+                             f"<= plant.distribution_pressure ({p_d:g} Pa abs): the machine is "
+                             "fed from the distribution, and a regulator cannot raise the "
+                             "pressure"))
+        if machine.regulator is not None and machine.regulator.set_pressure > p_d:
+            problems.append(("regulator.set_pressure", machine.regulator.set_pressure,
+                             f"<= plant.distribution_pressure ({p_d:g} Pa abs): a regulator "
+                             "cannot raise the pressure"))
+        if p_d <= p_a:
+            return problems  # reported with distribution_pressure below
+        supply = machine.supply_pressure
+        if machine.supply_model == "extended" and machine.regulator is not None:
+            supply = min(supply, machine.regulator.set_pressure)
+        if supply <= p_a:
+            problems.append(("supply_pressure", machine.supply_pressure,
+                             f"> ambient.pressure ({p_a:g} Pa abs): pressures are absolute; "
+                             "write a gauge value as \"6 bar(g)\""))
+            return problems
+        for index, unit in enumerate(machine.units):
+            problems.extend((f"units[{index}].{key}", value, constraint)
+                            for key, value, constraint in unit_force_problems(unit, supply, p_a))
+        return problems
+
+    def own_problems(self):
+        problems = super().own_problems()
+        if self.distribution_pressure <= self.ambient.pressure:
+            problems.append(("distribution_pressure", self.distribution_pressure,
+                             f"> ambient.pressure ({self.ambient.pressure:g} Pa abs): "
+                             "pressures are absolute; write a gauge value as \"7 bar(g)\""))
         return problems
 
     def units(self):
         """Every ``(machine, unit)`` pair of the plant, in configuration order."""
         return [(machine, unit) for machine in self.machines for unit in machine.units]
+
+
+def _largest_window_force(forces, phase, sign):
+    """Largest sum of ``sign * force`` over the windows acting together in ``phase`` [N]."""
+    active = [w for w in forces if w.during in (phase, "always")]
+    largest = 0.0
+    for window in active:
+        at = window.start_fraction
+        total = sum(sign * w.force for w in active if w.start_fraction <= at <= w.end_fraction)
+        largest = max(largest, total)
+    return largest
+
+
+def unit_force_problems(unit, supply_pressure, ambient_pressure):
+    """Loads the pneumatic force cannot move at all: ``[(key, value, constraint)]``.
+
+    A necessary condition of each stroke (paper Eq. 1 at rest): the largest pneumatic force,
+    chamber at p_s against the other at p_a (absolute [Pa]), must exceed gravity along the
+    incline, the Coulomb friction and the largest resisting external force. A unit that fails
+    it never reaches its end-stop whatever the throttle setting.
+    """
+    from pneumo_twin.physics.constants import STANDARD_GRAVITY
+
+    cylinder, load = unit.cylinder, unit.load
+    gravity = load.moving_mass * STANDARD_GRAVITY * math.sin(math.radians(load.incline_deg))
+    problems = []
+    strokes = (
+        ("forward", "extend", supply_pressure * cylinder.area_alpha
+         - ambient_pressure * cylinder.area_beta, gravity, +1.0),
+        ("backward", "retract", supply_pressure * cylinder.area_beta
+         - ambient_pressure * cylinder.area_alpha, -gravity, -1.0),
+    )
+    for phase, verb, pneumatic, weight, sign in strokes:
+        external = _largest_window_force(load.forces, phase, sign)
+        resisting = weight + load.coulomb_friction + external
+        if pneumatic > resisting:
+            continue
+        parts = [f"Coulomb friction {load.coulomb_friction:g} N"]
+        if weight > 0:
+            parts.insert(0, f"gravity {weight:g} N")
+        if external > 0:
+            parts.append(f"external force {external:g} N")
+        problems.append(("cylinder.bore", cylinder.bore,
+                         f"large enough to {verb} the load: unit {unit.name!r} resists the "
+                         f"{phase} stroke with {resisting:.4g} N ({', '.join(parts)}) but p_s = "
+                         f"{supply_pressure:g} Pa abs gives at most {max(pneumatic, 0):.4g} N; "
+                         "the piston cannot move"))
+    return problems
