@@ -17,8 +17,20 @@ _HEADER = """# Plant configuration reference
 A plant is one YAML file with a single top-level key `plant`. Every mapping below is one
 parameter set of `pneumo_twin/models/parameters.py`; a list is written as a YAML sequence.
 Units are SI and pressures are **absolute** [Pa]. A value may also be written as a string with a
-unit, for example `"25 mm"`, `"9.6 L"`, `"6 bar(g)"` (gauge, converted with 101325 Pa) or
-`"20 degC"`; the loader converts it and refuses a unit of the wrong kind.
+unit, for example `"25 mm"`, `"9.6 L"`, `"6 bar(g)"` (gauge, converted with 101325 Pa),
+`"7.1 bar(a)"` (absolute) or `"20 degC"`; the loader converts it and refuses a unit of the wrong
+kind. A pressure in bar must say which: `"6 bar"` alone is refused (except for the pressure
+differences `cracking_pressure` and `proportional_band`, which are neither absolute nor gauge).
+
+The file must be UTF-8. The reader refuses, with the line and column, what YAML would otherwise
+read silently in a surprising way: a key given twice in one mapping, numbers with underscores
+(`0_7_5`), leading zeros (`010`, octal to YAML 1.1), `0x`/`0b` prefixes or colons (`1:30`, base
+60), and nesting deeper than 40 levels. Machine and unit names become ROS 2 node and topic
+names: ASCII letters, digits and underscores, not starting with a digit. The loader also
+refuses a plant that cannot work: a machine supply pressure above the distribution pressure, a
+pressure at or below ambient (a gauge value written as absolute), and a load that the
+cylinder cannot move at the supply pressure (gravity, Coulomb friction and the largest
+resisting force above the largest pneumatic force).
 
 Validate a file with `pneumo-twin check CONFIG`: every problem is reported on one line naming
 the file, the key path, the bad value and the allowed range, for example

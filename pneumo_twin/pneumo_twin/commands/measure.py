@@ -9,6 +9,7 @@ also gives the operating hours and the tariff.
 """
 
 import json
+import sys
 
 import numpy as np
 
@@ -40,18 +41,28 @@ def run(args):
         cycles = measure_record(args.record, threshold=args.threshold)
     except (RecordError, DomainError) as error:
         fail(error)
+    excluded = [{"cycle": c.number, "start_s": c.start, "duration_s": c.duration,
+                 "reason": c.reason} for c in cycles.excluded]
+    for cycle in excluded:
+        print(f"pneumo-twin: warning: {args.record}: cycle {cycle['cycle']} (from "
+              f"{cycle['start_s']:.6g} s) is not reported: it {cycle['reason']}",
+              file=sys.stderr)
+    if cycles.count == 0:
+        fail(f"{args.record}: no complete cycle without a hole in the record "
+             f"({len(excluded)} cycle(s) cross holes)")
     energies = cycles.energy(e_m)
     projection = project(float(np.mean(energies)), cycles.mean_duration)
-    rows = [{"cycle": i + 1, "start_s": float(s), "duration_s": float(d),
+    rows = [{"cycle": int(i) + 1, "start_s": float(s), "duration_s": float(d),
              "air_mass_g": float(m) * 1e3, "cycle_energy_J": float(e)}
-            for i, (s, d, m, e) in enumerate(zip(cycles.start, cycles.duration, cycles.mass,
-                                                 energies))]
+            for i, s, d, m, e in zip(cycles.numbers - 1, cycles.start, cycles.duration,
+                                     cycles.mass, energies)]
     summary = {"record": str(args.record), "cycles": cycles.count,
                "boundaries_from": cycles.boundary, "integrated": cycles.integrated,
                "specific_energy_J_per_kg": e_m, "specific_energy_from": source,
                "mean_air_mass_g": cycles.mean_mass * 1e3,
                "std_air_mass_g": float(np.std(cycles.mass)) * 1e3,
-               "mean_cycle_energy_J": float(np.mean(energies))}
+               "mean_cycle_energy_J": float(np.mean(energies)),
+               "excluded_cycles": excluded, "time_in_holes_s": cycles.lost_time}
     if args.format == "json":
         print(json.dumps({**summary, "projection": projection.as_dict(), "per_cycle": rows},
                          indent=2))
@@ -75,6 +86,9 @@ def _print_table(summary, rows, projection):
     for row in rows:
         print(f"{row['cycle']:>5}  {row['start_s']:>10.4f}  {row['duration_s']:>12.4f}  "
               f"{row['air_mass_g']:>12.4f}  {row['cycle_energy_J']:>10.2f}")
+    if summary["excluded_cycles"]:
+        print(f"{len(summary['excluded_cycles'])} cycle(s) not reported: they cross holes of "
+              f"the record ({summary['time_in_holes_s']:.4g} s without samples)")
     print(f"mean {summary['mean_air_mass_g']:.4f} g (sd {summary['std_air_mass_g']:.4f} g), "
           f"E_c {summary['mean_cycle_energy_J']:.2f} J")
     cost = ""

@@ -22,6 +22,12 @@ measure_cycles
     The measured route on arrays.
 measure_record
     The measured route on a CSV record (:mod:`pneumo_twin.records`).
+record_gaps
+    Holes in a record's time axis (lost or unrecorded samples) [s].
+cycles_outside
+    Which cycles cross given time intervals (lost data).
+specific_energy_problem
+    Why an e_m [J/kg] is physically impossible or implausible, or None.
 specific_power_curve
     The compressor's :class:`~pneumo_twin.physics.compressor.SpecificPowerCurve` from a
     ``Compressor`` parameter set: constant, or fitted to its tank-filling record.
@@ -32,6 +38,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import math
+
 import numpy as np
 
 from pneumo_twin.errors import DomainError
@@ -40,9 +48,41 @@ from pneumo_twin.physics.compressor import (DEFAULT_DEGREE, DEFAULT_WINDOW, Spec
 from pneumo_twin.physics.energy import cycle_energy
 from pneumo_twin.records import RecordError, read_flow_record, read_tank_filling_record
 
-__all__ = ["CycleMeasurement", "rising_edges", "marker_boundaries", "cumulative_mass",
-           "cycle_masses", "measure_cycles", "measure_record", "specific_power_curve",
-           "plant_specific_energy"]
+__all__ = ["CycleMeasurement", "ExcludedCycle", "rising_edges", "marker_boundaries",
+           "cumulative_mass", "cycle_masses", "measure_cycles", "measure_record", "record_gaps",
+           "cycles_outside", "specific_power_curve", "plant_specific_energy",
+           "specific_energy_problem", "GAP_FACTOR", "IMPLAUSIBLE_EFFICIENCY"]
+
+GAP_FACTOR = 10.0
+"""A time step longer than this many times the record's median step is a hole [-]."""
+
+IMPLAUSIBLE_EFFICIENCY = 0.05
+"""Overall isothermal efficiency below which an e_m is refused as implausible [-]."""
+
+CUMULATIVE_TOLERANCE = 1e-3
+"""Largest decrease of a cumulative mass accepted as rounding, fraction of its range [-]."""
+
+
+@dataclass(frozen=True)
+class ExcludedCycle:
+    """A cycle that is not reported because its data are incomplete.
+
+    Attributes
+    ----------
+    number : int
+        Its number among all cycles of the record (1-based) [-].
+    start : float
+        Start time [s].
+    duration : float
+        Duration [s] (to the next boundary that is known).
+    reason : str
+        Why, in one line (the hole it crosses).
+    """
+
+    number: int
+    start: float
+    duration: float
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -61,6 +101,12 @@ class CycleMeasurement:
         What delimited the cycles: ``"valve_command"`` or ``"cycle_marker"``.
     integrated : str
         ``"mass_flow"`` (trapezoid of the flow) or ``"cumulative_mass"`` (differences).
+    number : numpy.ndarray or None
+        Number of each reported cycle among all cycles of the record (1-based); None: 1..n.
+    excluded : tuple of ExcludedCycle
+        Cycles not reported because they cross a hole in the data.
+    lost_time : float
+        Time of the record inside holes [s].
     """
 
     start: np.ndarray
@@ -68,6 +114,41 @@ class CycleMeasurement:
     mass: np.ndarray
     boundary: str
     integrated: str
+    number: np.ndarray | None = None
+    excluded: tuple = ()
+    lost_time: float = 0.0
+
+    @property
+    def numbers(self):
+        """Number of each reported cycle among all cycles of the record (1-based) [-]."""
+        if self.number is None:
+            return np.arange(1, self.mass.size + 1)
+        return np.asarray(self.number, dtype=int)
+
+    def without(self, intervals, reason):
+        """A copy without the cycles that overlap any ``(start, end)`` interval [s].
+
+        Parameters
+        ----------
+        intervals : sequence of (float, float)
+            Times [s] without data (lost or unrecorded).
+        reason : callable
+            ``reason(start, end) -> str``: the line of an excluded cycle, from the interval.
+        """
+        keep, excluded = cycles_outside(self.start, self.duration, intervals)
+        if not excluded:
+            return self
+        numbers = self.numbers
+        dropped = tuple(ExcludedCycle(int(numbers[i]), float(self.start[i]),
+                                      float(self.duration[i]), reason(*interval))
+                        for i, interval in excluded)
+        lost = self.lost_time + sum(float(b - a) for a, b in intervals)
+        return CycleMeasurement(start=self.start[keep], duration=self.duration[keep],
+                                mass=self.mass[keep], boundary=self.boundary,
+                                integrated=self.integrated, number=numbers[keep],
+                                excluded=tuple(sorted(self.excluded + dropped,
+                                                      key=lambda c: c.number)),
+                                lost_time=lost)
 
     @property
     def count(self):
@@ -76,13 +157,13 @@ class CycleMeasurement:
 
     @property
     def mean_mass(self):
-        """Mean air mass per cycle [kg]."""
-        return float(np.mean(self.mass))
+        """Mean air mass per cycle [kg] (NaN without a reported cycle)."""
+        return float(np.mean(self.mass)) if self.mass.size else math.nan
 
     @property
     def mean_duration(self):
-        """Mean cycle duration [s]."""
-        return float(np.mean(self.duration))
+        """Mean cycle duration [s] (NaN without a reported cycle)."""
+        return float(np.mean(self.duration)) if self.duration.size else math.nan
 
     def energy(self, specific_energy):
         """E_c of each cycle (Eq. 31) at e_m [J/kg] -> [J]."""
@@ -194,6 +275,60 @@ def cycle_masses(time, cumulative, boundaries):
     return np.diff(values)
 
 
+def record_gaps(time, factor=GAP_FACTOR):
+    """Holes in a time axis: steps longer than ``factor`` times its median step [s].
+
+    Parameters
+    ----------
+    time : array_like
+        Sample times [s], increasing.
+    factor : float, optional
+        Multiple of the median step above which a step is a hole [-].
+
+    Returns
+    -------
+    list of (float, float)
+        ``(last sample before, first sample after)`` of each hole [s].
+    """
+    t = np.asarray(time, dtype=float)
+    if t.size < 3:
+        return []
+    step = np.diff(t)
+    typical = float(np.median(step))
+    if not typical > 0.0:
+        return []
+    holes = np.flatnonzero(step > factor * typical)
+    return [(float(t[i]), float(t[i + 1])) for i in holes]
+
+
+def cycles_outside(start, duration, intervals):
+    """Which cycles overlap none of ``intervals``.
+
+    Parameters
+    ----------
+    start, duration : array_like
+        Cycle start times and durations [s].
+    intervals : sequence of (float, float)
+        Open intervals without data [s].
+
+    Returns
+    -------
+    tuple
+        ``(boolean mask of the cycles kept, [(index, interval) of each other cycle]))``.
+    """
+    start = np.asarray(start, dtype=float)
+    end = start + np.asarray(duration, dtype=float)
+    keep = np.ones(start.size, dtype=bool)
+    excluded = []
+    for i in range(start.size):
+        for low, high in intervals:
+            if low < end[i] and high > start[i]:
+                keep[i] = False
+                excluded.append((i, (low, high)))
+                break
+    return keep, excluded
+
+
 def measure_cycles(time, *, mass_flow=None, cumulative=None, valve_command=None,
                    cycle_marker=None, threshold=None):
     """The measured route (paper steps 1b-3b) on arrays.
@@ -222,7 +357,16 @@ def measure_cycles(time, *, mass_flow=None, cumulative=None, valve_command=None,
     Raises
     ------
     DomainError
-        Without a flow and a cycle signal, or with fewer than two boundaries.
+        Without a flow and a cycle signal, with fewer than two boundaries, with a cumulative
+        mass that decreases (by more than :data:`CUMULATIVE_TOLERANCE` of its range), or with a
+        cycle whose net mass is negative (air flowing out of the unit: a reversed or offset
+        meter).
+
+    Notes
+    -----
+    Cycles that cross a hole of the time axis (:func:`record_gaps`: samples lost or not
+    recorded) are not reported but listed in ``excluded``: their mass would be interpolated
+    across the hole.
     """
     t = np.asarray(time, dtype=float)
     if (mass_flow is None) == (cumulative is None):
@@ -240,9 +384,36 @@ def measure_cycles(time, *, mass_flow=None, cumulative=None, valve_command=None,
         running, integrated = cumulative_mass(t, mass_flow), "mass_flow"
     else:
         running, integrated = np.asarray(cumulative, dtype=float), "cumulative_mass"
-    return CycleMeasurement(start=boundaries[:-1], duration=np.diff(boundaries),
-                            mass=cycle_masses(t, running, boundaries), boundary=boundary,
-                            integrated=integrated)
+        _check_cumulative(t, running)
+    measured = CycleMeasurement(start=boundaries[:-1], duration=np.diff(boundaries),
+                                mass=cycle_masses(t, running, boundaries), boundary=boundary,
+                                integrated=integrated)
+    holes = record_gaps(t)
+    measured = measured.without(holes, lambda low, high: (
+        f"crosses a {high - low:.4g} s hole of the record (no sample from {low:.6g} s to "
+        f"{high:.6g} s)"))
+    negative = np.flatnonzero(measured.mass < 0.0)
+    if negative.size:
+        i = int(negative[0])
+        raise DomainError(integrated, f"{measured.mass[i] * 1e3:.4g} g in cycle "
+                                      f"{int(measured.numbers[i])} (from {measured.start[i]:.6g} s)",
+                          "a net air mass >= 0 in every cycle: air flows out of the unit, so "
+                          "the meter is reversed or offset (mass flow is positive into the "
+                          "unit)")
+    return measured
+
+
+def _check_cumulative(time, running):
+    """DomainError when a cumulative mass decreases by more than rounding."""
+    step = np.diff(running)
+    span = float(np.max(running) - np.min(running)) if running.size else 0.0
+    bad = np.flatnonzero(step < -CUMULATIVE_TOLERANCE * span)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise DomainError("cumulative_mass", f"{running[i]:.6g} kg at {time[i]:.6g} s "
+                                             f"(previous {running[i - 1]:.6g} kg)",
+                          "non-decreasing: a cumulative mass never decreases (a counter "
+                          "reset, or the flow column is in the cumulative column?)")
 
 
 def measure_record(path, *, threshold=None):
@@ -277,7 +448,10 @@ def measure_record(path, *, threshold=None):
             cycle_marker=None if "valve_command" in record else record["cycle_marker"],
             threshold=threshold)
     except DomainError as error:
-        quantity = "valve_command" if "valve_command" in record else "cycle_marker"
+        if error.parameter in ("mass_flow", "cumulative_mass"):
+            quantity = error.parameter
+        else:
+            quantity = "valve_command" if "valve_command" in record else "cycle_marker"
         raise RecordError(record.path, f"{error.value}: need {error.constraint}",
                           column=record.names[quantity]) from None
 
@@ -350,7 +524,56 @@ def plant_specific_energy(plant, config_dir=None):
         As :func:`specific_power_curve`, and for p_d outside the record's pressure range.
     """
     curve = specific_power_curve(plant.compressor, config_dir)
-    return float(curve.specific_energy(plant.distribution_pressure))
+    e_m = float(curve.specific_energy(plant.distribution_pressure))
+    compressor = plant.compressor
+    reason = specific_energy_problem(e_m, plant.distribution_pressure,
+                                     compressor.inlet_pressure, compressor.inlet_temperature)
+    if reason:
+        source = compressor.specific_power
+        hint = ("specific_power" if source.mode == "constant" else
+                "tank_volume (or the record's tank_volume_m3) and the record's units")
+        raise DomainError("e_m", e_m, f"{reason}; check compressor.specific_power.{hint}")
+    return e_m
+
+
+def specific_energy_problem(specific_energy, delivery_pressure, inlet_pressure,
+                            inlet_temperature):
+    """Why an electrical e_m cannot be true, or None.
+
+    The least work that compresses one kilogram of air from p_1 to p is the isothermal work
+    w_iso = R T_1 ln(p / p_1): no compressor needs less. One that needs more than
+    ``1 / IMPLAUSIBLE_EFFICIENCY`` times as much (an overall isothermal efficiency below 5 %)
+    points to a wrong tank volume or a wrong unit in the record.
+
+    Parameters
+    ----------
+    specific_energy : float
+        e_m, electrical energy per kg of delivered air [J/kg].
+    delivery_pressure : float
+        p, absolute [Pa].
+    inlet_pressure : float
+        p_1, absolute [Pa].
+    inlet_temperature : float
+        T_1 [K].
+
+    Returns
+    -------
+    str or None
+        The constraint e_m violates, in words.
+    """
+    from pneumo_twin.physics.constants import GAS_CONSTANT
+
+    if delivery_pressure <= inlet_pressure:
+        return None
+    minimum = GAS_CONSTANT * inlet_temperature * math.log(delivery_pressure / inlet_pressure)
+    if not math.isfinite(specific_energy) or specific_energy < minimum:
+        return (f">= {minimum:.4g} J/kg, the isothermal compression work from "
+                f"{inlet_pressure:g} to {delivery_pressure:g} Pa abs (no compressor needs less)")
+    if specific_energy > minimum / IMPLAUSIBLE_EFFICIENCY:
+        return (f"<= {minimum / IMPLAUSIBLE_EFFICIENCY:.4g} J/kg: that is "
+                f"{specific_energy / minimum:.3g} times the isothermal compression work "
+                f"{minimum:.4g} J/kg (an efficiency below {100 * IMPLAUSIBLE_EFFICIENCY:g} %)")
+    return None
 
 
 def _first_given(*values):
