@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pneumo_twin.errors import TextFileError, read_text_file
 from pneumo_twin.physics.constants import STANDARD_AMBIENT_PRESSURE
 
 __all__ = ["RecordError", "Record", "QUANTITIES", "read_record", "read_tank_filling_record",
@@ -189,11 +190,9 @@ def read_record(path, *, required=(), optional=(), min_rows=2):
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as error:
-        raise RecordError(path, f"cannot read: {error.strerror or error}") from None
-    except UnicodeDecodeError:
-        raise RecordError(path, "not a text (UTF-8) file") from None
+        text = read_text_file(path)
+    except TextFileError as error:
+        raise RecordError(path, error.problem) from None
 
     comments, metadata, header, header_line, rows, lines = [], {}, None, None, [], []
     for number, raw in enumerate(text.splitlines(), start=1):

@@ -11,7 +11,9 @@ import csv
 import json
 import sys
 
-from pneumo_twin.commands.common import add_config_argument, fail, load_plant_or_exit
+from pneumo_twin.commands.common import (SPEED_OF_SOUND_LIMIT, add_config_argument,
+                                         explain_unit_error, fail, load_plant_or_exit,
+                                         unit_key, work_problems)
 from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.records import RecordError
 
@@ -34,6 +36,17 @@ def add_arguments(parser):
                              "vessel co-simulated (extended)")
 
 
+class _Progress:
+    """The progress line, remembering what is being assessed (for the error messages)."""
+
+    def __init__(self):
+        self.label = ""
+
+    def __call__(self, done, total, label):
+        self.label = label
+        _progress(done, total, label)
+
+
 def _progress(done, total, label):
     if sys.stderr.isatty() or done == total:
         end = "\n" if done == total else "\r"
@@ -47,13 +60,30 @@ def run(args):
 
     from pneumo_twin.models.assessment import assess_plant
 
+    from pneumo_twin.config import default_config_path
+
     plant = load_plant_or_exit(args.config)
+    path = args.config or str(default_config_path())
     if args.accounting:
         plant = dataclasses.replace(plant, accounting=args.accounting)
+    problems = work_problems(plant, path)
+    if problems:
+        fail("\n".join(problems))
+    progress = _Progress()
     try:
-        result = assess_plant(plant, progress=_progress, model=args.model)
-    except (DomainError, RecordError, SimulationError) as error:
-        fail(error)
+        result = assess_plant(plant, progress=progress, model=args.model)
+    except RecordError as error:
+        fail(f"{path}: plant.compressor.specific_power: {error}")
+    except (DomainError, SimulationError) as error:
+        fail(_in_context(plant, path, progress.label, error))
+    for unit in result.units:
+        if not unit.max_forward_velocity < SPEED_OF_SOUND_LIMIT:
+            machine = next(m for m in plant.machines if m.name == unit.machine)
+            config_unit = next(u for u in machine.units if u.name == unit.unit)
+            fail(f"{path}: {unit_key(plant, machine, config_unit)}.load.moving_mass = "
+                 f"{config_unit.load.moving_mass:g}: must be a real load: the simulated piston "
+                 f"reaches {unit.max_forward_velocity:.4g} m/s, faster than sound "
+                 f"({SPEED_OF_SOUND_LIMIT:g} m/s), which no air-driven piston can")
     if args.format == "json":
         document = {
             "plant": plant.name,
@@ -109,3 +139,24 @@ def _print_total(label, totals):
           f"{totals['energy_per_cycle_J']:8.1f} {totals['steady_state_energy_per_cycle_J']:9.1f} "
           f"{totals['energy_ratio']:6.3f} {'':>10} {'':>6} {'':>9} "
           f"{totals['energy_per_year_kWh']:9.1f}")
+
+
+def _in_context(plant, path, label, error):
+    """An error of the assessment, naming the file and the unit (or machine) it concerns."""
+    from pneumo_twin.errors import DomainError
+
+    machine_name, _, unit_name = label.partition("/")
+    machine = next((m for m in plant.machines if m.name == machine_name.split(":")[0]), None)
+    unit = next((u for u in machine.units if u.name == unit_name), None) if machine else None
+    if error.__class__.__name__ == "DomainError" and error.parameter == "e_m":
+        return f"{path}: plant.compressor.specific_power: {error}"
+    if machine is None:
+        return f"{path}: {error}"
+    if unit is None:
+        index = plant.machines.index(machine)
+        return f"{path}: plant.machines[{index}] ({machine.name}): {error}"
+    key = unit_key(plant, machine, unit)
+    if isinstance(error, DomainError):
+        return f"{path}: {explain_unit_error(key, unit, machine, error)}"
+    text = str(error).replace("actuation unit ''", f"actuation unit {unit.name!r}")
+    return f"{path}: {key} ({unit.name}): {text}"

@@ -1,15 +1,43 @@
-"""What every subcommand shares: loading a plant with one-line errors, output formats.
+"""What every subcommand shares: loading a plant with one-line errors, argument checks, the
+pre-flight of a plant, output formats.
 
-Offers: add_config_argument, load_plant_or_exit, fail, specific_energy_or_exit.
+Offers
+------
+add_config_argument, load_plant_or_exit, fail, warn, specific_energy_or_exit
+    Loading and one-line errors.
+positive_int, positive_float, bounded_int
+    argparse ``type=`` functions that refuse 0, negatives, NaN and inf in one line.
+validate_settings, node_parameter_tables
+    ``--set TARGET:NAME=VALUE`` against the nodes' declared parameters and ranges.
+unit_key, work_problems, simulation_problems, preflight_problems
+    The checks ``check`` runs so that ``assess`` and ``run`` do not fail later.
+MAX_DWELL_AND_STOP
+    Longest dwell + stop of a work cycle the offline model simulates [s].
 """
 
+import argparse
 import math
 import sys
 from pathlib import Path
 
 from pneumo_twin.config import ConfigError, default_config_path, load_plant
+from pneumo_twin.errors import excerpt
 
-__all__ = ["add_config_argument", "load_plant_or_exit", "fail", "specific_energy_or_exit"]
+__all__ = ["add_config_argument", "load_plant_or_exit", "fail", "warn",
+           "specific_energy_or_exit", "positive_int", "positive_float", "bounded_int",
+           "validate_settings", "node_parameter_tables", "unit_key", "work_problems",
+           "simulation_problems", "preflight_problems", "MAX_DWELL_AND_STOP",
+           "SPEED_OF_SOUND_LIMIT"]
+
+MAX_DWELL_AND_STOP = 60.0
+"""Longest dwell_time + stop_time of a work cycle that ``assess`` simulates [s].
+
+The offline model integrates up to 40 whole cycles to reach the periodic steady state, at about
+10 ms of computing and 1 MB of memory per simulated second; the chambers settle well within a
+second, so a longer dwell only adds time, not air (assess a shorter one and scale the hours)."""
+
+SPEED_OF_SOUND_LIMIT = 343.0
+"""Speed of sound in air at 20 degC [m/s]: no piston driven by air moves faster."""
 
 
 def add_config_argument(parser):
@@ -25,6 +53,12 @@ def fail(message, code=2):
     raise SystemExit(code)
 
 
+def warn(message):
+    """Print ``message`` to stderr as a warning (one line per line)."""
+    for line in str(message).splitlines():
+        print(f"pneumo-twin: warning: {line}", file=sys.stderr)
+
+
 def load_plant_or_exit(path):
     """The validated plant at ``path`` (or the default); exit 2 with one line per problem."""
     try:
@@ -33,6 +67,242 @@ def load_plant_or_exit(path):
         fail(error)
     except FileNotFoundError as error:
         fail(error)
+
+
+# --- argparse types -------------------------------------------------------------------------
+
+def positive_int(text):
+    """argparse type: a whole number >= 1 (``--cycles 0`` is refused)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{excerpt(text)}: must be a whole number >= 1") \
+            from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value}: must be a whole number >= 1")
+    return value
+
+
+def positive_float(text):
+    """argparse type: a finite number > 0 (``--grid-spacing 0`` is refused)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{excerpt(text)}: must be a number > 0") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{excerpt(text)}: must be a finite number > 0")
+    return value
+
+
+def bounded_int(low, high):
+    """argparse type factory: a whole number in [low, high] (work a command can finish)."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{excerpt(text)}: must be a whole number in [{low}, {high}]") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{value}: must be a whole number in "
+                                             f"[{low}, {high}]")
+        return value
+
+    parse.__name__ = f"whole number in [{low}, {high}]"
+    return parse
+
+
+# --- node parameters (--set) ----------------------------------------------------------------
+
+_SET_TARGETS = ("actuators", "distribution", "compressor", "controller")
+_NODE_MODULES = {"actuator": "actuator_node", "distribution": "distribution_node",
+                 "compressor": "compressor_node", "controller": "cycle_controller"}
+_LAUNCHER_PARAMS = ("config", "machine", "unit", "cycles")  # set by the launcher itself
+
+
+def node_parameter_tables():
+    """``{node kind: the node's declared Param table}`` (imports the node modules: rclpy)."""
+    import importlib
+
+    return {kind: importlib.import_module(f"pneumo_twin.nodes.{module}").PARAMS
+            for kind, module in _NODE_MODULES.items()}
+
+
+def _value_problem(param, value):
+    """Why ``value`` does not fit ``param`` (its type and declared range), or None."""
+    default = param.default
+    if isinstance(default, bool):
+        return None if isinstance(value, bool) else "true or false"
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            return "a whole number" + (f" in [{param.integers[0]}, {param.integers[1]}]"
+                                       if param.integers else "")
+        if param.integers and not param.integers[0] <= value <= param.integers[1]:
+            return f"in [{param.integers[0]}, {param.integers[1]}]"
+        return None
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return "a number" + (f" in {param.range_text()}" if param.floats else "")
+        if not math.isfinite(value):
+            return "a finite number"
+        if param.floats and not param.floats[0] <= value <= param.floats[1]:
+            return f"in {param.range_text()}"
+        return None
+    if isinstance(default, str):
+        return None if isinstance(value, str) else "a string"
+    return None
+
+
+def validate_settings(plant, settings, tables=None):
+    """Problems of ``--set TARGET:NAME=VALUE`` settings, one line each (empty: all valid).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant whose unit names are targets.
+    settings : sequence of (str, str, object)
+        ``(target, name, value)`` as parsed from ``--set`` (the value read as YAML).
+    tables : dict, optional
+        ``{kind: Param table}``; default :func:`node_parameter_tables`.
+
+    Returns
+    -------
+    list of str
+        E.g. ``--set unit_a:nosuch=1: actuator_node has no parameter 'nosuch' (it has: ...)``.
+    """
+    tables = node_parameter_tables() if tables is None else tables
+    units = [unit.name for _, unit in plant.units()]
+    problems = []
+    for target, name, value in settings:
+        if target in units or target == "actuators":
+            kind = "actuator"
+        elif target in _SET_TARGETS:
+            kind = target
+        else:
+            problems.append(f"--set {target}:{name}: no node {target!r}; TARGET is a unit name "
+                            f"({', '.join(units)}), actuators, distribution, compressor or "
+                            "controller")
+            continue
+        params = {p.name: p for p in tables[kind]}
+        node = _NODE_MODULES[kind]
+        if name in _LAUNCHER_PARAMS:
+            problems.append(f"--set {target}:{name}: {name} is set by the launcher; choose it "
+                            "with the command's own arguments")
+        elif name not in params:
+            known = ", ".join(p for p in params if p not in _LAUNCHER_PARAMS)
+            problems.append(f"--set {target}:{name}: {node} has no parameter {name!r} "
+                            f"(it has: {known})")
+        else:
+            reason = _value_problem(params[name], value)
+            if reason:
+                problems.append(f"--set {target}:{name}={excerpt(value)}: must be {reason}")
+    return problems
+
+
+# --- pre-flight -----------------------------------------------------------------------------
+
+def unit_key(plant, machine, unit):
+    """The key path of a unit in the configuration, ``plant.machines[i].units[j]``."""
+    i = next(k for k, m in enumerate(plant.machines) if m.name == machine.name)
+    j = next(k for k, u in enumerate(machine.units) if u.name == unit.name)
+    return f"plant.machines[{i}].units[{j}]"
+
+
+def work_problems(plant, source):
+    """Work cycles the offline model cannot finish in bounded time and memory (one line each)."""
+    problems = []
+    for machine, unit in plant.units():
+        cycle = unit.work_cycle
+        if cycle.dwell_time + cycle.stop_time > MAX_DWELL_AND_STOP:
+            problems.append(
+                f"{source}: {unit_key(plant, machine, unit)}.work_cycle.dwell_time = "
+                f"{cycle.dwell_time:g}: must be <= {MAX_DWELL_AND_STOP - cycle.stop_time:g} s "
+                f"(dwell + stop <= {MAX_DWELL_AND_STOP:g} s): the offline model simulates up to "
+                f"40 whole cycles; the chambers settle within a second, so a longer dwell adds "
+                "time, not air")
+    return problems
+
+
+def simulation_problems(plant, source, progress=None):
+    """Units whose work cycle cannot be simulated, or gives impossible motion (one line each).
+
+    Resolves every velocity target (the orifice search ``assess`` and the actuator nodes
+    run) and simulates each unit's periodic cycle at the machine's p_s once; a target out of
+    reach, a stall, or a piston faster than sound is reported with the unit's key path.
+    """
+    from pneumo_twin.errors import DomainError, SimulationError
+    from pneumo_twin.models.throttle_target import resolve_unit
+    from pneumo_twin.models.work_cycle import simulate_work_cycle
+
+    problems = []
+    units = plant.units()
+    for index, (machine, unit) in enumerate(units):
+        key = unit_key(plant, machine, unit)
+        if progress:
+            progress(index, len(units), f"{machine.name}/{unit.name}")
+        try:
+            resolved = resolve_unit(unit, plant.ambient, supply_pressure=machine.supply_pressure,
+                                    supply_temperature=machine.supply_temperature)
+            cycle = simulate_work_cycle(resolved, plant.ambient,
+                                        supply_pressure=machine.supply_pressure,
+                                        supply_temperature=machine.supply_temperature,
+                                        output_interval=None)
+        except DomainError as error:
+            problems.append(f"{source}: {explain_unit_error(key, unit, machine, error)}")
+            continue
+        except SimulationError as error:
+            text = str(error).replace("actuation unit ''", f"actuation unit {unit.name!r}")
+            problems.append(f"{source}: {key} ({unit.name}): {text}")
+            continue
+        fastest = max(cycle.max_forward_velocity, cycle.max_backward_velocity)
+        if not (math.isfinite(fastest) and fastest < SPEED_OF_SOUND_LIMIT):
+            problems.append(
+                f"{source}: {key}.load.moving_mass = {unit.load.moving_mass:g}: must be a real "
+                f"load: the simulated piston reaches {fastest:.4g} m/s, faster than sound "
+                f"({SPEED_OF_SOUND_LIMIT:g} m/s), which no air-driven piston can")
+    if progress:
+        progress(len(units), len(units), "done")
+    return problems
+
+
+def explain_unit_error(key, unit, machine, error):
+    """A DomainError of a unit's target search or simulation, in the configuration's terms."""
+    if error.parameter == "max_velocity":
+        side = "forward" if "orifice beta" in error.constraint else "backward"
+        field = f"{side}_velocity_target"
+        constraint = error.constraint.split(" for unit")[0]
+        low_high = constraint.removeprefix("in [").split("]")[0].split(", ")
+        if len(low_high) == 2 and low_high[0] == low_high[1]:
+            return (f"{key}.work_cycle.{field} = {error.value:g}: cannot be met: unit "
+                    f"{unit.name!r} stalls at every throttle setting (the piston reaches no "
+                    f"end-stop within 30 s at p_s = {machine.supply_pressure:g} Pa abs); "
+                    "check the load, the friction and the valve conductances")
+        return (f"{key}.work_cycle.{field} = {error.value:g}: must be {constraint} m/s, what "
+                f"unit {unit.name!r} reaches at p_s = {machine.supply_pressure:g} Pa abs with its "
+                f"throttle fully closed to fully open")
+    return f"{key} ({unit.name}): {error}"
+
+
+def preflight_problems(plant, path, *, simulate=True, progress=None):
+    """Everything ``assess`` and ``run`` need beyond the loader's checks (one line each).
+
+    The compressor's e_m at p_d (its tank-filling record read and analysed, p_d inside the
+    record's range, e_m physically possible), the work bound of each cycle, and with
+    ``simulate`` each unit's target search and periodic cycle.
+    """
+    from pneumo_twin.errors import DomainError
+    from pneumo_twin.models.measured import plant_specific_energy
+    from pneumo_twin.records import RecordError
+
+    problems = []
+    try:
+        plant_specific_energy(plant, Path(path).parent)
+    except (RecordError, DomainError) as error:
+        problems.append(f"{path}: plant.compressor.specific_power: {error}")
+    work = work_problems(plant, path)
+    problems.extend(work)
+    if simulate and not work:
+        problems.extend(simulation_problems(plant, path, progress=progress))
+    return problems
 
 
 def specific_energy_or_exit(config, specific_energy):

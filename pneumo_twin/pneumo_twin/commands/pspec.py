@@ -13,8 +13,9 @@ import json
 
 import numpy as np
 
-from pneumo_twin.commands.common import fail
+from pneumo_twin.commands.common import bounded_int, fail
 from pneumo_twin.errors import DomainError
+from pneumo_twin.models.measured import specific_energy_problem
 from pneumo_twin.physics.compressor import (DEFAULT_DEGREE, DEFAULT_WINDOW, SpecificPowerCurve,
                                             analyse_tank_filling)
 from pneumo_twin.physics.constants import (STANDARD_AMBIENT_PRESSURE,
@@ -23,6 +24,9 @@ from pneumo_twin.physics.energy import JOULES_PER_KWH
 from pneumo_twin.records import RecordError, read_tank_filling_record
 
 __all__ = ["add_arguments", "run"]
+
+MAX_POINTS = 10000
+"""Most table rows of ``--points`` (a table beyond that is read by no one) [-]."""
 
 _COLUMNS = [  # (key, header, unit of the table, factor from SI)
     ("delivery_pressure_Pa", "p [Pa abs]", 1.0),
@@ -49,10 +53,11 @@ def add_arguments(parser):
     parser.add_argument("--window", type=float, default=DEFAULT_WINDOW, metavar="S",
                         help=f"sliding regression window for dp/dt [s] (default "
                              f"{DEFAULT_WINDOW:g})")
-    parser.add_argument("--degree", type=int, default=DEFAULT_DEGREE,
+    parser.add_argument("--degree", type=bounded_int(1, 4), default=DEFAULT_DEGREE,
                         help=f"degree of the fitted polynomials, 1-4 (default {DEFAULT_DEGREE})")
-    parser.add_argument("--points", type=int, default=10,
-                        help="table rows evenly spaced over the measured range (default 10)")
+    parser.add_argument("--points", type=bounded_int(2, MAX_POINTS), default=10,
+                        help=f"table rows evenly spaced over the measured range, 2 to "
+                             f"{MAX_POINTS} (default 10)")
     parser.add_argument("--at", type=float, action="append", metavar="PA",
                         help="delivery pressure [Pa abs] to evaluate instead; repeatable")
     parser.add_argument("--plot", metavar="PNG", help="write a plot of the record and the curve")
@@ -70,7 +75,31 @@ def _setting(value, record, key, default, name):
     return default, "default"
 
 
+def plot_format_problem(path):
+    """Why matplotlib cannot write a plot to ``path`` (its extension), or None."""
+    from pathlib import Path
+
+    try:
+        import matplotlib
+    except ImportError:
+        return "--plot needs matplotlib (pip install matplotlib)"
+    matplotlib.use("Agg")
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    extension = Path(path).suffix.lower().lstrip(".")
+    if extension not in formats:
+        shown = f".{extension}" if extension else "(no extension)"
+        return (f"--plot {path}: unsupported image format {shown}; use one of "
+                f"{', '.join('.' + f for f in sorted(formats))}")
+    return None
+
+
 def run(args):
+    if args.plot:
+        problem = plot_format_problem(args.plot)
+        if problem:
+            fail(problem)
     try:
         record = read_tank_filling_record(args.record)
         volume, volume_from = _setting(args.tank_volume, record, "tank_volume_m3", None,
@@ -79,8 +108,6 @@ def run(args):
                          STANDARD_AMBIENT_PRESSURE, "--inlet-pressure")
         t1, _ = _setting(args.inlet_temperature, record, "inlet_temperature_K",
                          STANDARD_AMBIENT_TEMPERATURE, "--inlet-temperature")
-        if args.points < 2:
-            raise DomainError("--points", args.points, ">= 2")
         analysis = analyse_tank_filling(record["time"], record["tank_pressure"],
                                         record["electric_power"], volume, inlet_pressure=p1,
                                         inlet_temperature=t1,
@@ -91,6 +118,14 @@ def run(args):
         pressures = (np.asarray(args.at, dtype=float) if args.at else
                      np.linspace(*curve.pressure_range, args.points))
         rows = _rows(curve, pressures)
+        for row in rows:
+            reason = specific_energy_problem(row["specific_energy_J_per_kg"],
+                                             row["delivery_pressure_Pa"], p1, t1)
+            if reason:
+                hint = "--tank-volume" if volume_from == "option" else "the record's tank_volume_m3"
+                raise DomainError("e_m", row["specific_energy_J_per_kg"],
+                                  f"{reason} at {row['delivery_pressure_Pa']:g} Pa abs; check "
+                                  f"{hint} ({volume:g} m^3) and the record's units")
     except (RecordError, DomainError) as error:
         fail(error)
     summary = {
@@ -155,11 +190,6 @@ def _print_table(summary, rows):
 
 
 def _plot(path, record, curve):
-    try:
-        import matplotlib
-    except ImportError:
-        fail("--plot needs matplotlib (pip install matplotlib)")
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     analysis = curve.analysis
