@@ -5,9 +5,12 @@ Offers
 BagWriter, write_bag
     Write a bag directory (``<bag>/<bag>_0.mcap`` + ``metadata.yaml``) from CDR bytes
     (:mod:`pneumo_twin.bag.writer`).
-BagReader, BagMessage, Problem, recover_bag, RecoveryReport
-    Read a bag with every chunk CRC checked, report damage, rewrite what is readable
-    (:mod:`pneumo_twin.bag.reader`).
+BagReader, BagMessage, BagSummary, Problem
+    Read a bag with every chunk CRC checked, report damage and what it lost
+    (:mod:`pneumo_twin.bag.reader`, on the ``mcap`` parsers through
+    :mod:`pneumo_twin.bag._mcap_scan`).
+recover_bag, RecoveryReport
+    Rewrite what is readable into a new, closed bag (:mod:`pneumo_twin.bag.recover`).
 BagMetadata, TopicInfo, FileInfo, qos_dict
     rosbag2 format-9 ``metadata.yaml`` (:mod:`pneumo_twin.bag.metadata`).
 full_definition
@@ -23,10 +26,10 @@ Nothing here imports rclpy.
 
 from pneumo_twin.bag.metadata import BagMetadata, FileInfo, TopicInfo, qos_dict
 from pneumo_twin.bag.msgdef import full_definition
-from pneumo_twin.bag.reader import (BagError, BagMessage, BagReader, Problem, RecoveryReport,
-                                    recover_bag)
+from pneumo_twin.bag.reader import BagError, BagMessage, BagReader, BagSummary, Problem
+from pneumo_twin.bag.recover import RecoveryReport, recover_bag
 from pneumo_twin.bag.writer import BagWriter, write_bag
 
-__all__ = ["BagWriter", "write_bag", "BagReader", "BagMessage", "BagError", "Problem",
-           "recover_bag", "RecoveryReport", "BagMetadata", "TopicInfo", "FileInfo", "qos_dict",
-           "full_definition"]
+__all__ = ["BagWriter", "write_bag", "BagReader", "BagMessage", "BagSummary", "BagError",
+           "Problem", "recover_bag", "RecoveryReport", "BagMetadata", "TopicInfo", "FileInfo",
+           "qos_dict", "full_definition"]

@@ -241,10 +241,15 @@ class BagMetadata:
         MetadataError
             Naming ``source`` and the missing or bad key.
         """
+        from pneumo_twin.config import parse_yaml
+        from pneumo_twin.errors import ConfigError
+
         try:
-            content = yaml.safe_load(text)
-        except yaml.YAMLError as error:
-            raise MetadataError(f"{source}: not YAML ({error.__class__.__name__})") from None
+            content = parse_yaml(text, source)
+        except ConfigError as error:
+            raise MetadataError(str(error).replace(f"{source}: invalid YAML", f"{source}: not "
+                                                                             "valid YAML", 1)) \
+                from None
         if isinstance(content, dict) and "rosbag2_bagfile_information" in content:
             content = content["rosbag2_bagfile_information"]
         if not isinstance(content, dict):
@@ -276,8 +281,12 @@ class BagMetadata:
                        version=int(content.get("version", FORMAT_VERSION)),
                        ros_distro=str(content.get("ros_distro") or ""),
                        custom_data=dict(content.get("custom_data") or {}))
-        except (KeyError, TypeError, ValueError, yaml.YAMLError) as error:
-            raise MetadataError(f"{source}: bad or missing key ({error})") from None
+        except (KeyError, TypeError, ValueError, AttributeError, yaml.YAMLError,
+                RecursionError) as error:
+            from pneumo_twin.errors import excerpt
+
+            raise MetadataError(f"{source}: bad or missing key ({excerpt(str(error))})") \
+                from None
 
 
 def write_metadata(bag_dir, metadata):
@@ -305,5 +314,13 @@ def read_metadata(bag_dir):
     MetadataError
         For one that cannot be parsed.
     """
+    from pneumo_twin.errors import TextFileError, read_text_file
+
     path = Path(bag_dir) / METADATA_FILE
-    return BagMetadata.from_yaml(path.read_text(encoding="utf-8"), source=str(path))
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    try:
+        text = read_text_file(path, max_bytes=64 * 1024 * 1024)
+    except TextFileError as error:
+        raise MetadataError(str(error)) from None
+    return BagMetadata.from_yaml(text, source=str(path))

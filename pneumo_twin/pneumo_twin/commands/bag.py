@@ -107,7 +107,8 @@ def _info(args):
 
 
 def _recover(args):
-    from pneumo_twin.bag.reader import BagError, recover_bag
+    from pneumo_twin.bag.reader import BagError
+    from pneumo_twin.bag.recover import recover_bag
 
     source = Path(args.bag)
     output = Path(args.output) if args.output else source.with_name(
