@@ -115,7 +115,7 @@ class FileScan:
     known_types : dict
         ``topic -> type name`` from ``metadata.yaml``, to rebuild a missing schema.
     make_problem : callable
-        ``make_problem(file, kind, message, offset) -> Problem``.
+        ``make_problem(file, kind, message, offset, lost_messages) -> Problem``.
     """
 
     def __init__(self, path, problems, known_types, make_problem):
@@ -131,8 +131,9 @@ class FileScan:
         self.profile = None
         self.closed = False  # a valid footer and summary were found
 
-    def problem(self, kind, message, offset=None):
-        self.problems.append(self.make_problem(self.name, kind, message, offset))
+    def problem(self, kind, message, offset=None, lost_messages=None):
+        self.problems.append(self.make_problem(self.name, kind, message, offset,
+                                               lost_messages))
         return Lost(len(self.problems) - 1)
 
     # -- summary ---------------------------------------------------------------------------
@@ -271,7 +272,7 @@ class FileScan:
             return
         if pos != 8:
             yield Lost(len(self.problems) - 1)
-        damaged, data_end = pos != 8, None
+        damaged, data_end = data[:8] != MAGIC, None
         while pos < limit:
             if pos + 9 > limit:
                 yield self._truncated(pos, limit, "a record header")
@@ -361,7 +362,8 @@ class FileScan:
         what = (f"{lost} message(s) on {', '.join(topics)} lost" if topics
                 else "its messages are lost")
         return self.problem("corrupt_chunk", f"corrupt chunk at offset {pos} ({reason}; "
-                                             f"{times}): {what}, the other chunks are read", pos)
+                                             f"{times}): {what}, the other chunks are read", pos,
+                            lost_messages=lost if topics else None)
 
     def _header_record(self, opcode, content):
         if opcode == Opcode.SCHEMA:

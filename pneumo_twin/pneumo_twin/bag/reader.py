@@ -81,6 +81,8 @@ class Problem:
     lost_after_ns, lost_before_ns : int or None
         Log times of the last intact message before the loss and of the first one after it
         [ns since the UNIX epoch]; None: the loss reaches the start or the end of the bag.
+    lost_messages : int or None
+        Messages lost, when the file says (a damaged chunk's message index) [-].
     """
 
     file: str
@@ -90,6 +92,7 @@ class Problem:
     lost: bool = False
     lost_after_ns: int | None = None
     lost_before_ns: int | None = None
+    lost_messages: int | None = None
 
     def __str__(self):
         return f"{self.file}: {self.message}"
@@ -156,8 +159,8 @@ class BagSummary:
         return [p for p in self.problems if p.lost]
 
 
-def _make_problem(file, kind, message, offset=None):
-    return Problem(file, kind, message, offset)
+def _make_problem(file, kind, message, offset=None, lost_messages=None):
+    return Problem(file, kind, message, offset, lost_messages=lost_messages)
 
 
 def bag_files(path):

@@ -14,6 +14,13 @@ message type is assessed the same way.
 Decoding uses the bag's own schemas (``mcap_ros2``): neither rclpy nor the installed
 ``pneumo_msgs`` is needed.
 
+Damage is carried through: a cycle that overlaps messages lost from the bag (a damaged chunk,
+broken framing, a truncated tail; mapped from the reader's log times to the unit's header-stamp
+clock through the unit's own draw messages, widened by how far ahead its valve commands are
+stamped), or whose boundary falls in a hole of the unit's draw samples, is not reported as a
+cycle but listed in ``cycles.excluded`` with the reason: a lost EXTEND would merge two cycles
+into one, and a boundary inside a hole is interpolated.
+
 Offers
 ------
 UnitCycles
@@ -31,12 +38,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pneumo_twin.bag.reader import BagReader
+from pneumo_twin.bag.reader import BagError, BagReader
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.measured import CycleMeasurement, cycle_masses, marker_boundaries
+from pneumo_twin.models.measured import (CycleMeasurement, cycle_masses, marker_boundaries,
+                                         record_gaps)
 
 __all__ = ["SUPPLY_DRAW_TYPE", "VALVE_COMMAND_TYPE", "EXTEND", "UnitRecord", "UnitCycles",
-           "unit_records", "cycle_report"]
+           "unit_records", "cycle_report", "HOLE_FACTOR"]
+
+HOLE_FACTOR = 3.0
+"""A step between draw samples longer than this many median steps is a hole [-]."""
 
 SUPPLY_DRAW_TYPE = "pneumo_msgs/msg/SupplyDraw"
 VALVE_COMMAND_TYPE = "pneumo_msgs/msg/ValveCommand"
@@ -65,6 +76,10 @@ class UnitRecord:
     command_topic : str or None
     command_time, command : numpy.ndarray
         ``header.stamp`` [s] and ``command`` of each recorded valve command.
+    draw_log, draw_stamp : numpy.ndarray
+        Log time [ns] and header stamp [s] of each draw message (the clock map).
+    command_log : numpy.ndarray
+        Log time [ns] of each recorded valve command.
     """
 
     machine: str
@@ -77,6 +92,27 @@ class UnitRecord:
     command_topic: str | None = None
     command_time: np.ndarray = field(default_factory=lambda: np.empty(0))
     command: np.ndarray = field(default_factory=lambda: np.empty(0))
+    draw_log: np.ndarray = field(default_factory=lambda: np.empty(0))
+    draw_stamp: np.ndarray = field(default_factory=lambda: np.empty(0))
+    command_log: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    def command_lead(self):
+        """How far ahead of the unit's clock its commands are stamped, at most [s] (>= 0)."""
+        if not (self.command_log.size and self.draw_log.size >= 2):
+            return 0.0
+        clock = np.interp(self.command_log, self.draw_log, self.draw_stamp)
+        return max(0.0, float(np.max(self.command_time - clock)))
+
+    def lost_interval(self, after_ns, before_ns):
+        """The unit's stamp interval [s] that a loss between two log times can touch."""
+        low, high = -np.inf, np.inf
+        if after_ns is not None:
+            before = self.draw_stamp[self.draw_log <= after_ns]
+            low = float(np.max(before)) if before.size else -np.inf
+        if before_ns is not None:
+            after = self.draw_stamp[self.draw_log >= before_ns]
+            high = float(np.min(after)) if after.size else np.inf
+        return low, high + self.command_lead()
 
     def boundaries(self):
         """Cycle start times [s] inside the record, and what delimited them.
@@ -140,17 +176,33 @@ def unit_records(reader):
         reader = BagReader(reader)
     decoders = {}
     draws, markers, commands = {}, {}, {}
-    draw_topics = {}
+    draw_topics, clocks = {}, {}
+    undecodable = set()
     for message in reader.messages():
         if message.type not in (SUPPLY_DRAW_TYPE, VALVE_COMMAND_TYPE):
             continue
+        if message.topic in undecodable:
+            continue
         decode = decoders.get(message.topic)
         if decode is None:
-            decode = decoders[message.topic] = reader.decoder(message.topic)
-        msg = decode(message.data)
+            try:
+                decode = decoders[message.topic] = reader.decoder(message.topic)
+            except BagError as error:
+                undecodable.add(message.topic)
+                reader.problems.append(_problem(reader, str(error)))
+                continue
+        try:
+            msg = decode(message.data)
+        except (ValueError, IndexError, KeyError, TypeError, UnicodeDecodeError,
+                OverflowError, MemoryError) as error:
+            reader.problems.append(_problem(reader, f"a {message.type} message on "
+                                            f"{message.topic} does not decode "
+                                            f"({type(error).__name__}): skipped"))
+            continue
         stamp = _stamp_s(msg.header)
         if message.type == VALVE_COMMAND_TYPE:
-            _append(commands, (message.topic, msg.unit), (stamp, int(msg.command)))
+            _append(commands, (message.topic, msg.unit), (stamp, int(msg.command),
+                                                          message.log_time))
             continue
         mass = np.asarray(msg.cumulative_mass, dtype=float)
         if mass.size == 0:
@@ -161,6 +213,7 @@ def unit_records(reader):
         draw_topics.setdefault(key, message.topic)
         _append(draws, key, (times, mass))
         _append(markers, key, (stamp, int(msg.cycle_index)))
+        _append(clocks, key, (message.log_time, stamp))
     records = []
     for key in sorted(draws):
         machine, unit = key
@@ -171,36 +224,39 @@ def unit_records(reader):
         times, mass = times[order], mass[order]
         keep = np.concatenate([times[1:] != times[:-1], [True]])
         marker = np.asarray(sorted(markers[key]), dtype=float)
+        clock = sorted(clocks[key])
         record = UnitRecord(machine=machine, unit=unit, draw_topic=draw_topics[key],
                             time=times[keep], cumulative=mass[keep],
-                            marker_time=marker[:, 0], marker=marker[:, 1])
+                            marker_time=marker[:, 0], marker=marker[:, 1],
+                            draw_log=np.asarray([c[0] for c in clock], dtype=np.int64),
+                            draw_stamp=np.asarray([c[1] for c in clock], dtype=float))
         candidates = [k for k in commands if k[1] == unit]
         if len(candidates) > 1:
             candidates = [k for k in candidates if k[0].startswith(f"/{machine}/")] or candidates
         if candidates:
             topic_key = sorted(candidates)[0]
-            command = np.asarray(sorted(commands[topic_key]), dtype=float)
+            command = sorted(commands[topic_key])
             record.command_topic = topic_key[0]
-            record.command_time, record.command = command[:, 0], command[:, 1]
+            record.command_time = np.asarray([c[0] for c in command], dtype=float)
+            record.command = np.asarray([c[1] for c in command], dtype=float)
+            record.command_log = np.asarray([c[2] for c in command], dtype=np.int64)
         records.append(record)
     return records
 
 
-def _gap_warnings(record, boundaries):
-    """One line per cycle boundary that falls in a hole of the record (lost messages)."""
-    spacing = np.diff(record.time)
-    typical = float(np.median(spacing))
-    lines = []
-    for edge in boundaries:
-        i = int(np.searchsorted(record.time, edge))
-        if 0 < i < record.time.size:
-            hole = record.time[i] - record.time[i - 1]
-            if hole > 3.0 * typical:
-                lines.append(f"unit {record.machine}/{record.unit}: the cycle boundary at "
-                             f"{edge:.6f} s falls in a {hole:.3g} s hole of the record (lost "
-                             "messages); M there is interpolated, the adjacent cycles are "
-                             "approximate")
-    return lines
+def _problem(reader, message):
+    from pneumo_twin.bag.reader import Problem
+
+    return Problem(str(reader.path), "bad_record", message)
+
+
+def _boundary_holes(record, boundaries):
+    """``(low, high)`` holes of the draw samples that contain a cycle boundary [s]."""
+    holes = []
+    for low, high in record_gaps(record.time, factor=HOLE_FACTOR):
+        if np.any((boundaries > low) & (boundaries < high)):
+            holes.append((low, high))
+    return holes
 
 
 def cycle_report(reader):
@@ -213,31 +269,46 @@ def cycle_report(reader):
     Returns
     -------
     tuple
-        ``(list of UnitCycles, list of str)``: the units with at least one complete cycle, and
-        one line for each unit without one and for each cycle boundary inside a hole of the
-        record (messages lost or not recorded: the mass there is interpolated).
+        ``(list of UnitCycles, list of str)``: the units with at least one complete cycle
+        (cycles that cross lost data are in ``cycles.excluded``, not among the reported
+        ones), and one line for each unit without one and for each excluded cycle.
     """
+    if not isinstance(reader, BagReader):
+        reader = BagReader(reader)
     results, skipped = [], []
-    for record in unit_records(reader):
+    records = unit_records(reader)
+    losses = [p for p in reader.problems if p.lost]
+    for record in records:
+        name = f"unit {record.machine}/{record.unit}"
         if record.time.size < 2:
-            skipped.append(f"unit {record.machine}/{record.unit} ({record.draw_topic}): "
+            skipped.append(f"{name} ({record.draw_topic}): "
                            f"{record.time.size} distinct sample time(s); the header stamps "
                            "do not advance")
             continue
         boundaries, boundary = record.boundaries()
         if boundaries.size < 2:
-            skipped.append(f"unit {record.machine}/{record.unit} ({record.draw_topic}): "
+            skipped.append(f"{name} ({record.draw_topic}): "
                            f"{boundaries.size} cycle start(s) from {boundary} inside its "
                            "record, need 2 for one complete cycle")
             continue
         try:
             masses = cycle_masses(record.time, record.cumulative, boundaries)
         except DomainError as error:
-            skipped.append(f"unit {record.machine}/{record.unit}: {error}")
+            skipped.append(f"{name}: {error}")
             continue
-        skipped.extend(_gap_warnings(record, boundaries))
         cycles = CycleMeasurement(start=boundaries[:-1], duration=np.diff(boundaries),
                                   mass=masses, boundary=boundary, integrated="cumulative_mass")
+        lost = [record.lost_interval(p.lost_after_ns, p.lost_before_ns) for p in losses]
+        cycles = cycles.without(lost, lambda low, high: (
+            f"crosses messages lost from the bag (nothing intact from {low:.6f} s to "
+            f"{high:.6f} s)"))
+        holes = _boundary_holes(record, boundaries)
+        cycles = cycles.without(holes, lambda low, high: (
+            f"has a boundary in a {high - low:.3g} s hole of the draw samples ({low:.6f} s to "
+            f"{high:.6f} s): its mass there would be interpolated"))
+        for cycle in cycles.excluded:
+            skipped.append(f"{name}: cycle {cycle.number} (from {cycle.start:.6f} s) is not "
+                           f"reported: it {cycle.reason}")
         results.append(UnitCycles(machine=record.machine, unit=record.unit,
                                   draw_topic=record.draw_topic,
                                   command_topic=record.command_topic if boundary ==

@@ -67,28 +67,33 @@ def _warn(problems):
         print(f"pneumo-twin: warning: {problem}", file=sys.stderr)
 
 
+def _problem_dict(problem):
+    return {"file": problem.file, "kind": problem.kind, "offset": problem.offset,
+            "message": problem.message, "lost": problem.lost,
+            "lost_messages": problem.lost_messages, "lost_after_ns": problem.lost_after_ns,
+            "lost_before_ns": problem.lost_before_ns}
+
+
 def _info(args):
     from pneumo_twin.bag.reader import format_time
 
     reader = _reader(args.bag)
-    first, last, count = None, None, 0
-    for message in reader.messages():
-        count += 1
-        first = message.log_time if first is None else min(first, message.log_time)
-        last = message.log_time if last is None else max(last, message.log_time)
+    summary = reader.scan()
+    first, last, count = summary.start_ns, summary.end_ns, summary.message_count
     size = sum(p.stat().st_size for p in reader.files)
     duration = (last - first) / 1e9 if count else 0.0
-    damage = [p for p in reader.problems if p.kind not in ("schema_rebuilt",)]
+    damage = [p for p in summary.problems if p.kind not in ("schema_rebuilt",)]
+    state = ("intact" if not damage else
+             "damaged or unfinished: " + ", ".join(sorted({p.kind for p in damage})))
     if args.format == "json":
         print(json.dumps({
             "bag": str(args.bag), "files": [str(p) for p in reader.files], "size_bytes": size,
             "message_count": count, "duration_s": duration,
-            "start_ns": first, "end_ns": last,
+            "start_ns": first, "end_ns": last, "intact": not damage, "state": state,
             "topics": [{"name": t.name, "type": t.type, "message_count": t.message_count,
                         "serialization_format": t.serialization_format}
-                       for t in reader.topics.values()],
-            "problems": [{"file": p.file, "kind": p.kind, "offset": p.offset,
-                          "message": p.message} for p in reader.problems]}, indent=2))
+                       for t in summary.topics.values()],
+            "problems": [_problem_dict(p) for p in summary.problems]}, indent=2))
     else:
         print(f"Files:             {', '.join(p.name for p in reader.files)}")
         print(f"Bag size:          {size / 1e6:.3f} MB")
@@ -98,11 +103,12 @@ def _info(args):
             print(f"Start:             {format_time(first)} ({first} ns)")
             print(f"End:               {format_time(last)} ({last} ns)")
         print(f"Messages:          {count} (readable, every chunk CRC-checked)")
+        print(f"State:             {state}")
         print("Topic information:")
-        for topic in reader.topics.values():
+        for topic in summary.topics.values():
             print(f"  Topic: {topic.name} | Type: {topic.type} | Count: {topic.message_count} "
                   f"| Serialization Format: {topic.serialization_format}")
-    _warn(reader.problems)
+    _warn(summary.problems)
     return 1 if damage else 0
 
 
@@ -151,29 +157,48 @@ def _report(args):
     _warn(reader.problems)
     for line in skipped:
         print(f"pneumo-twin: warning: {line}", file=sys.stderr)
-    if not units:
+    losses = [p for p in reader.problems if p.lost]
+    known = [p.lost_messages for p in losses if p.lost_messages is not None]
+    damage = {"damaged": any(p.kind != "schema_rebuilt" for p in reader.problems),
+              "losses": len(losses),
+              "lost_messages": sum(known) if len(known) == len(losses) else None,
+              "lost_messages_at_least": sum(known),
+              "excluded_cycles": sum(len(u.cycles.excluded) for u in units),
+              "problems": [_problem_dict(p) for p in reader.problems]}
+    if not any(u.cycles.count for u in units):
+        excluded = damage["excluded_cycles"]
+        why = (f"; {excluded} cycle(s) cross lost data" if excluded else "")
         fail(f"{args.bag}: no unit with a complete cycle (need pneumo_msgs/msg/SupplyDraw and "
-             "two cycle starts from ValveCommand EXTEND edges or cycle_index)", code=1)
+             f"two cycle starts from ValveCommand EXTEND edges or cycle_index{why})", code=1)
     rows, summaries = [], []
     for result in units:
-        energies = result.cycles.energy(e_m)
-        for i, (start, duration, mass, energy) in enumerate(zip(
-                result.cycles.start, result.cycles.duration, result.cycles.mass, energies)):
-            rows.append({"machine": result.machine, "unit": result.unit, "cycle": i + 1,
+        cycles = result.cycles
+        energies = cycles.energy(e_m)
+        for number, start, duration, mass, energy in zip(
+                cycles.numbers, cycles.start, cycles.duration, cycles.mass, energies):
+            rows.append({"machine": result.machine, "unit": result.unit, "cycle": int(number),
                          "start_s": float(start), "duration_s": float(duration),
                          "air_mass_g": float(mass) * 1e3, "cycle_energy_J": float(energy)})
         summaries.append({"machine": result.machine, "unit": result.unit,
                           "draw_topic": result.draw_topic,
-                          "boundaries_from": result.cycles.boundary,
-                          "command_topic": result.command_topic, "cycles": result.cycles.count,
+                          "boundaries_from": cycles.boundary,
+                          "command_topic": result.command_topic, "cycles": cycles.count,
                           "samples": result.samples,
-                          "mean_air_mass_g": result.cycles.mean_mass * 1e3,
-                          "mean_cycle_energy_J": float(np.mean(energies)),
-                          "mean_cycle_period_s": result.cycles.mean_duration})
+                          "mean_air_mass_g": cycles.mean_mass * 1e3,
+                          "mean_cycle_energy_J": (float(np.mean(energies)) if cycles.count
+                                                  else None),
+                          "mean_cycle_period_s": cycles.mean_duration if cycles.count else None,
+                          "excluded_cycles": [
+                              {"cycle": c.number, "start_s": c.start, "duration_s": c.duration,
+                               "reason": c.reason} for c in cycles.excluded],
+                          "time_lost_s": cycles.lost_time})
+    for summary in summaries:
+        if summary["mean_air_mass_g"] != summary["mean_air_mass_g"]:  # NaN: nothing reported
+            summary["mean_air_mass_g"] = None
     if args.format == "json":
         print(json.dumps({"bag": str(args.bag), "specific_energy_J_per_kg": e_m,
-                          "specific_energy_from": source, "units": summaries,
-                          "per_cycle": rows}, indent=2))
+                          "specific_energy_from": source, "damage": damage,
+                          "units": summaries, "per_cycle": rows}, indent=2))
     elif args.format == "csv":
         print("machine,unit,cycle,start_s,duration_s,air_mass_g,cycle_energy_J")
         for row in rows:
@@ -189,10 +214,22 @@ def _report(args):
                   f"{row['start_s']:>14.4f}  {row['duration_s']:>12.4f}  "
                   f"{row['air_mass_g']:>12.4f}  {row['cycle_energy_J']:>10.2f}")
         for summary in summaries:
-            print(f"{summary['machine']}/{summary['unit']}: {summary['cycles']} cycle(s) "
-                  f"from {summary['boundaries_from']}, mean {summary['mean_air_mass_g']:.4f} g, "
-                  f"E_c {summary['mean_cycle_energy_J']:.2f} J, period "
-                  f"{summary['mean_cycle_period_s']:.4f} s")
+            line = f"{summary['machine']}/{summary['unit']}: {summary['cycles']} cycle(s) " \
+                   f"from {summary['boundaries_from']}"
+            if summary["cycles"]:
+                line += (f", mean {summary['mean_air_mass_g']:.4f} g, E_c "
+                         f"{summary['mean_cycle_energy_J']:.2f} J, period "
+                         f"{summary['mean_cycle_period_s']:.4f} s")
+            if summary["excluded_cycles"]:
+                line += (f"; {len(summary['excluded_cycles'])} cycle(s) not reported: they "
+                         f"cross lost data ({summary['time_lost_s']:.4g} s of the record)")
+            print(line)
+        if damage["damaged"]:
+            lost = (f"{damage['lost_messages']} message(s)" if damage["lost_messages"] is not None
+                    else f"at least {damage['lost_messages_at_least']} message(s)")
+            print(f"DAMAGED BAG: {len(reader.problems)} problem(s), {lost} lost in "
+                  f"{damage['losses']} place(s); {damage['excluded_cycles']} cycle(s) across "
+                  "them not reported (see the warnings)")
     return 0
 
 

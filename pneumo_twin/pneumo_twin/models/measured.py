@@ -141,7 +141,8 @@ class CycleMeasurement:
         dropped = tuple(ExcludedCycle(int(numbers[i]), float(self.start[i]),
                                       float(self.duration[i]), reason(*interval))
                         for i, interval in excluded)
-        lost = self.lost_time + sum(float(b - a) for a, b in intervals)
+        span = (float(self.start[0]), float(self.start[-1] + self.duration[-1]))
+        lost = self.lost_time + _covered(intervals, *span)
         return CycleMeasurement(start=self.start[keep], duration=self.duration[keep],
                                 mass=self.mass[keep], boundary=self.boundary,
                                 integrated=self.integrated, number=numbers[keep],
@@ -272,6 +273,18 @@ def cycle_masses(time, cumulative, boundaries):
     values = np.interp(np.asarray(boundaries, dtype=float), np.asarray(time, dtype=float),
                        np.asarray(cumulative, dtype=float))
     return np.diff(values)
+
+
+def _covered(intervals, low, high):
+    """Length of the union of ``intervals`` inside ``[low, high]`` [s]."""
+    clipped = sorted((max(a, low), min(b, high)) for a, b in intervals if b > low and a < high)
+    total, reach = 0.0, low
+    for a, b in clipped:
+        a = max(a, reach)
+        if b > a:
+            total += b - a
+            reach = b
+    return total
 
 
 def record_gaps(time, factor=GAP_FACTOR):
