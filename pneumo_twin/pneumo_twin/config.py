@@ -65,7 +65,7 @@ _UNITS = {
     "kWh/m^3": ("J/m^3", 3.6e6, 0.0, None),
     "%": ("%", 1.0, 0.0, None), "deg": ("deg", 1.0, 0.0, None), "h": ("h", 1.0, 0.0, None),
 }
-_NUMBER = r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+_NUMBER = r"[-+]?(?:(?:0|[1-9][0-9]*)(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
 _PLAIN_NUMBER = re.compile(rf"^\s*{_NUMBER}\s*$")
 _QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*(\S+)\s*$")
 _DECIMAL_INT = re.compile(r"^[-+]?(?:0|[1-9][0-9]*)$")

@@ -105,7 +105,7 @@ def value_problem(value, meta):
     constraint = range_text(bounds, unit)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f"a number, {constraint}"
-    if not math.isfinite(value):
+    if isinstance(value, float) and not math.isfinite(value):
         return constraint
     if bounds["gt"] is not None and not value > bounds["gt"]:
         return constraint
