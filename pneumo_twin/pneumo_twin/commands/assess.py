@@ -12,7 +12,8 @@ import json
 import sys
 
 from pneumo_twin.commands.common import (SPEED_OF_SOUND_LIMIT, add_config_argument,
-                                         explain_unit_error, fail, load_plant_or_exit,
+                                         explain_simulation_error, explain_unit_error, fail,
+                                         load_plant_or_exit,
                                          unit_key, work_problems)
 from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.records import RecordError
@@ -154,9 +155,10 @@ def _in_context(plant, path, label, error):
         return f"{path}: {error}"
     if unit is None:
         index = plant.machines.index(machine)
-        return f"{path}: plant.machines[{index}] ({machine.name}): {error}"
+        text = str(error).replace("actuation unit ''", "one of its actuation units")
+        return (f"{path}: plant.machines[{index}] ({machine.name}): {text} (pneumo-twin check "
+                "names the unit)")
     key = unit_key(plant, machine, unit)
     if isinstance(error, DomainError):
         return f"{path}: {explain_unit_error(key, unit, machine, error)}"
-    text = str(error).replace("actuation unit ''", f"actuation unit {unit.name!r}")
-    return f"{path}: {key} ({unit.name}): {text}"
+    return f"{path}: {key} ({unit.name}): {explain_simulation_error(unit, error)}"

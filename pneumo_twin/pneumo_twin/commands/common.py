@@ -26,7 +26,8 @@ from pneumo_twin.errors import excerpt
 __all__ = ["add_config_argument", "load_plant_or_exit", "fail", "warn",
            "specific_energy_or_exit", "positive_int", "positive_float", "bounded_int",
            "validate_settings", "node_parameter_tables", "unit_key", "work_problems",
-           "simulation_problems", "preflight_problems", "MAX_DWELL_AND_STOP",
+           "simulation_problems", "preflight_problems", "explain_unit_error",
+           "explain_simulation_error", "MAX_DWELL_AND_STOP",
            "SPEED_OF_SOUND_LIMIT"]
 
 MAX_DWELL_AND_STOP = 60.0
@@ -250,8 +251,8 @@ def simulation_problems(plant, source, progress=None):
             problems.append(f"{source}: {explain_unit_error(key, unit, machine, error)}")
             continue
         except SimulationError as error:
-            text = str(error).replace("actuation unit ''", f"actuation unit {unit.name!r}")
-            problems.append(f"{source}: {key} ({unit.name}): {text}")
+            problems.append(f"{source}: {key} ({unit.name}): "
+                            f"{explain_simulation_error(unit, error)}")
             continue
         fastest = max(cycle.max_forward_velocity, cycle.max_backward_velocity)
         if not (math.isfinite(fastest) and fastest < SPEED_OF_SOUND_LIMIT):
@@ -262,6 +263,22 @@ def simulation_problems(plant, source, progress=None):
     if progress:
         progress(len(units), len(units), "done")
     return problems
+
+
+def explain_simulation_error(unit, error):
+    """A SimulationError of a unit, with its name and, for a stiff model, the smallest volume."""
+    text = str(error).replace("actuation unit ''", f"actuation unit {unit.name!r}")
+    if "underflow" in text:
+        volumes = {"cylinder.dead_volume_alpha": unit.cylinder.dead_volume_alpha,
+                   "cylinder.dead_volume_beta": unit.cylinder.dead_volume_beta,
+                   "pipe_alpha": unit.pipe_alpha.volume, "pipe_beta": unit.pipe_beta.volume}
+        if unit.supply_pipe is not None:
+            volumes["supply_pipe"] = unit.supply_pipe.volume
+        smallest = min(volumes, key=volumes.get)
+        text += (f"; the smallest volume of the unit is {smallest} = {volumes[smallest]:.3g} "
+                 "m^3: a volume far below a real component's makes the model too stiff to "
+                 "integrate")
+    return text
 
 
 def explain_unit_error(key, unit, machine, error):
