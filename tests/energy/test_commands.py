@@ -195,3 +195,87 @@ def test_a_closed_output_pipe_ends_the_command_quietly():
         os.close(write_end)
     assert "Traceback" not in result.stderr and result.stderr == ""
     assert result.returncode == 128 + signal.SIGPIPE
+
+
+def _cumulative_record(path, masses, period=1.0, drop=None, dip=None):
+    """A cumulative-mass record of known cycles; ``drop``: (t0, t1) removed; ``dip``: (time,
+    kg) subtracted from then on (a counter that goes back)."""
+    t = np.arange(0.0, period * (len(masses) + 1) + 0.2, 1e-3)
+    total, command = np.zeros_like(t), np.zeros_like(t)
+    for k, mass in enumerate(tuple(masses) + (1e-3,)):
+        t0 = 0.1 + k * period
+        total += mass * np.clip((t - t0) / 0.2, 0.0, 1.0)
+        command[(t >= t0) & (t < t0 + 0.5 * period)] = 1.0
+    if dip is not None:
+        total[t >= dip[0]] -= dip[1]
+    keep = np.ones_like(t, dtype=bool) if drop is None else ~((t > drop[0]) & (t < drop[1]))
+    write_record(path, {"time_s": t[keep], "cumulative_mass_kg": total[keep],
+                        "valve_command": command[keep]}, formats={"time_s": ".4f"})
+    return path
+
+
+def test_measure_refuses_flows_out_of_the_unit_and_cumulative_masses_that_go_back(tmp_path,
+                                                                                 capsys):
+    rng = np.random.default_rng(31)
+    for trial in range(6):
+        masses = tuple(rng.uniform(1e-3, 2e-3, size=4))
+        # A reversed or offset flow meter: some cycle's net mass is negative.
+        path = _flow_record(tmp_path / f"flow{trial}.csv", masses)
+        text = path.read_text().splitlines()
+        header, rows = text[0], [line.split(",") for line in text[1:]]
+        sign = -1.0 if trial % 2 else 1.0
+        offset = -rng.uniform(3e-3, 1e-2)
+        shift = offset if sign > 0 else 0.0
+        path.write_text("\n".join([header] + [",".join([r[0], f"{sign * float(r[1]) + shift:.9g}",
+                                                        r[2]]) for r in rows]) + "\n")
+        err = _fails(measure, [path, "--specific-energy", 4e5], capsys)
+        assert "column 'mass_flow_kg_per_s'" in err and "net air mass >= 0" in err
+        # A cumulative mass that decreases by more than rounding.
+        path = _cumulative_record(tmp_path / f"cum{trial}.csv", masses,
+                                  dip=(rng.uniform(0.5, 4.0), rng.uniform(1e-4, 1e-3)))
+        err = _fails(measure, [path, "--specific-energy", 4e5], capsys)
+        assert "column 'cumulative_mass_kg'" in err and "never decreases" in err
+
+
+def test_measure_does_not_integrate_across_holes_of_the_record(tmp_path, capsys):
+    rng = np.random.default_rng(32)
+    masses = (1.2e-3, 1.3e-3, 1.25e-3, 1.1e-3, 1.35e-3)
+    for trial in range(6):
+        start = rng.uniform(0.5, 3.5)  # inside the complete cycles, which end at 5.1 s
+        hole = (start, start + rng.uniform(0.05, 1.0))
+        path = _cumulative_record(tmp_path / f"hole{trial}.csv", masses, drop=hole)
+        assert _run(measure, [path, "--specific-energy", 4e5, "--format", "json"]) == 0
+        captured = capsys.readouterr()
+        result = json.loads(captured.out)
+        excluded = result["excluded_cycles"]
+        assert excluded and result["time_in_holes_s"] > 0
+        for row in result["per_cycle"]:  # every reported cycle is one of the known ones
+            k = int(round(row["start_s"] - 0.1))  # known cycle k starts at 0.1 + k s
+            assert row["duration_s"] == pytest.approx(1.0, abs=1e-3)
+            assert row["air_mass_g"] == pytest.approx(masses[k] * 1e3, rel=1e-3)
+            assert not (row["start_s"] < hole[1] and row["start_s"] + row["duration_s"] > hole[0])
+        for cycle in excluded:
+            assert "hole" in cycle["reason"]
+            assert f"cycle {cycle['cycle']}" in captured.err
+
+
+@pytest.mark.parametrize("name", ["x.txt", "plot", "p.PNGX", "a.csv", "b.jpeg2000"])
+def test_pspec_refuses_an_unsupported_plot_format_before_computing(tmp_path, capsys, name):
+    err = _fails(pspec, [RECORD, "--plot", tmp_path / name], capsys)
+    assert "unsupported image format" in err and ".png" in err
+    assert not (tmp_path / name).exists()
+
+
+def test_pspec_plot_formats_matplotlib_supports_are_written(tmp_path, capsys):
+    for name in ("P.SVG",):
+        assert _run(pspec, [RECORD, "--plot", tmp_path / name, "--points", 3]) == 0
+        assert (tmp_path / name).stat().st_size > 0
+    capsys.readouterr()
+
+
+def test_pspec_refuses_tables_it_could_not_finish(capsys):
+    for points in ("1e8", "100000000", "1", "0", "-5"):
+        with pytest.raises(SystemExit) as info:
+            _run(pspec, [RECORD, "--points", points])
+        assert info.value.code == 2
+        assert "must be a whole number in [2, 10000]" in capsys.readouterr().err
