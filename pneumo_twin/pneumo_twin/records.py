@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pneumo_twin.errors import TextFileError, read_text_file
+from pneumo_twin.errors import TextFileError, excerpt, read_text_file
 from pneumo_twin.physics.constants import STANDARD_AMBIENT_PRESSURE
 
 __all__ = ["RecordError", "Record", "QUANTITIES", "read_record", "read_tank_filling_record",
@@ -85,7 +85,7 @@ class RecordError(ValueError):
             where.append(f"line {line}" + (f" (data row {row})" if row is not None
                                            else " (header)"))
         if column is not None:
-            where.append(f"column '{column}'")
+            where.append(f"column {excerpt(str(column))}")
         super().__init__(": ".join([", ".join(where), problem]))
 
 
@@ -225,8 +225,9 @@ def read_record(path, *, required=(), optional=(), min_rows=2):
         if quantity is None or quantity not in wanted:
             continue
         if unit not in QUANTITIES[quantity][1]:
-            raise RecordError(path, f"unknown unit '{unit}' for {quantity}; accepted columns: "
-                                    f"{_accepted(quantity)}", line=header_line, column=name)
+            raise RecordError(path, f"unknown unit {excerpt(unit)} for {quantity}; accepted "
+                                    f"columns: {_accepted(quantity)}", line=header_line,
+                              column=name)
         if quantity in found:
             raise RecordError(path, f"{quantity} is given twice (also as "
                                     f"'{header[found[quantity]]}')",
@@ -263,7 +264,7 @@ def read_record(path, *, required=(), optional=(), min_rows=2):
                 except ValueError:
                     number = math.nan
                 if not math.isfinite(number):
-                    what = "an empty cell" if cell == "" else f"'{cell}'"
+                    what = "an empty cell" if cell == "" else excerpt(cell)
                     raise RecordError(path, f"{what} is not a finite number",
                                       line=lines[i], row=i + 1, column=header[index])
         unit = _parse_name(header[index])[1]

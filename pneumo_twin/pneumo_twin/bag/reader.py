@@ -195,7 +195,9 @@ def bag_files(path):
             problems.append(Problem(str(path), "metadata", f"{error}; scanning the directory"))
     else:
         problems.append(Problem(str(path), "metadata",
-                                f"no {METADATA_FILE} (bag not closed?); scanning the directory"))
+                                f"no {METADATA_FILE}: the bag was not closed (its recorder or "
+                                "launcher was killed?); scanning the directory; `pneumo-twin bag "
+                                "recover` writes a closed copy"))
 
     def index(p):
         match = re.search(r"_(\d+)\.mcap$", p.name)
