@@ -156,10 +156,15 @@ def test_a_target_search_failure_is_told_in_the_configurations_terms(default_map
     text = explain_unit_error(UNIT.format(1), unit, machine, stalled)
     assert text.startswith(f"{UNIT.format(1)}.work_cycle.forward_velocity_target = 1: ")
     assert "stalls at every throttle setting" in text and "unit_b" in text
-    out_of_reach = DomainError("max_velocity", 9.0, "in [0.01, 2.5] for unit '' (orifice alpha "
-                                                    "from 1e-12 to 1e-5 m^3/(s Pa))")
-    text = explain_unit_error(UNIT.format(1), unit, machine, out_of_reach)
-    assert "backward_velocity_target = 9: must be in [0.01, 2.5] m/s" in text
+    saturated = DomainError("max_velocity", 1.0, "in [0.5131, 0.5131] for unit '' (orifice "
+                                                 "beta from 5.16e-07 to 1.03e-06 m^3/(s Pa))")
+    text = explain_unit_error(UNIT.format(1), unit, machine, saturated)
+    assert "forward_velocity_target = 1: must be <= 0.5131 m/s" in text
+    assert "throttle fully open" in text
+    too_slow = DomainError("max_velocity", 0.01, "in [0.05, 2.5] for unit '' (orifice alpha "
+                                                 "from 1e-12 to 1e-5 m^3/(s Pa))")
+    text = explain_unit_error(UNIT.format(1), unit, machine, too_slow)
+    assert "backward_velocity_target = 0.01: must be >= 0.05 m/s" in text
 
 
 @pytest.mark.parametrize("parse,good,bad", [

@@ -287,24 +287,39 @@ def explain_unit_error(key, unit, machine, error):
         side = "forward" if "orifice beta" in error.constraint else "backward"
         field = f"{side}_velocity_target"
         constraint = error.constraint.split(" for unit")[0]
-        low_high = constraint.removeprefix("in [").split("]")[0].split(", ")
-        if len(low_high) == 2 and low_high[0] == low_high[1]:
-            return (f"{key}.work_cycle.{field} = {error.value:g}: cannot be met: unit "
+        try:
+            low, high = (float(x) for x in constraint.removeprefix("in [").split("]")[0]
+                         .split(", "))
+        except ValueError:
+            low = high = math.nan
+        target = float(error.value)
+        where = f"at p_s = {machine.supply_pressure:g} Pa abs"
+        if math.isclose(high, target * 1e-3, rel_tol=1e-6):
+            return (f"{key}.work_cycle.{field} = {target:g}: cannot be met: unit "
                     f"{unit.name!r} stalls at every throttle setting (the piston reaches no "
-                    f"end-stop within 30 s at p_s = {machine.supply_pressure:g} Pa abs); "
-                    "check the load, the friction and the valve conductances")
-        return (f"{key}.work_cycle.{field} = {error.value:g}: must be {constraint} m/s, what "
-                f"unit {unit.name!r} reaches at p_s = {machine.supply_pressure:g} Pa abs with its "
-                f"throttle fully closed to fully open")
+                    f"end-stop within 30 s {where}); check the load, the friction and the "
+                    "valve conductances")
+        if high < target:
+            return (f"{key}.work_cycle.{field} = {target:g}: must be <= {high:.4g} m/s: unit "
+                    f"{unit.name!r} reaches at most that {where} with its throttle fully open "
+                    "(the directional valve, the bore and the supply limit it)")
+        if low > target:
+            return (f"{key}.work_cycle.{field} = {target:g}: must be >= {low:.4g} m/s: unit "
+                    f"{unit.name!r} moves at least that fast {where} with its throttle at the "
+                    "narrowest setting searched")
+        return (f"{key}.work_cycle.{field} = {target:g}: must be {constraint} m/s, what "
+                f"unit {unit.name!r} reaches {where} with its throttle fully closed to fully "
+                "open")
     return f"{key} ({unit.name}): {error}"
 
 
-def preflight_problems(plant, path, *, simulate=True, progress=None):
+def preflight_problems(plant, path, *, simulate=True, work=True, progress=None):
     """Everything ``assess`` and ``run`` need beyond the loader's checks (one line each).
 
     The compressor's e_m at p_d (its tank-filling record read and analysed, p_d inside the
-    record's range, e_m physically possible), the work bound of each cycle, and with
-    ``simulate`` each unit's target search and periodic cycle.
+    record's range, e_m physically possible), with ``work`` the work bound of each cycle
+    (offline model; the live twin needs none), and with ``simulate`` each unit's target search
+    and periodic cycle.
     """
     from pneumo_twin.errors import DomainError
     from pneumo_twin.models.measured import plant_specific_energy
@@ -315,9 +330,9 @@ def preflight_problems(plant, path, *, simulate=True, progress=None):
         plant_specific_energy(plant, Path(path).parent)
     except (RecordError, DomainError) as error:
         problems.append(f"{path}: plant.compressor.specific_power: {error}")
-    work = work_problems(plant, path)
-    problems.extend(work)
-    if simulate and not work:
+    unbounded = work_problems(plant, path) if work else []
+    problems.extend(unbounded)
+    if simulate and not unbounded:
         problems.extend(simulation_problems(plant, path, progress=progress))
     return problems
 
