@@ -229,6 +229,8 @@ def test_alias_bombs_are_refused_quickly_with_a_bounded_excerpt(default_text):
         started = time.perf_counter()
         problems = _problems(text)
         assert time.perf_counter() - started < 3.0, (breadth, depth)
+        if where == "unit":
+            assert any(f"{UNIT}.load_case = [[" in p and "a string" in p for p in problems)
 
 
 def test_duplicate_keys_are_refused_wherever_they_are(default_text):

@@ -407,8 +407,9 @@ def measure_cycles(time, *, mass_flow=None, cumulative=None, valve_command=None,
     negative = np.flatnonzero(measured.mass < 0.0)
     if negative.size:
         i = int(negative[0])
-        raise DomainError(integrated, f"{measured.mass[i] * 1e3:.4g} g in cycle "
-                                      f"{int(measured.numbers[i])} (from {measured.start[i]:.6g} s)",
+        number = int(measured.numbers[i])
+        raise DomainError(integrated, f"{measured.mass[i] * 1e3:.4g} g in cycle {number} (from "
+                                      f"{measured.start[i]:.6g} s)",
                           "a net air mass >= 0 in every cycle: air flows out of the unit, so "
                           "the meter is reversed or offset (mass flow is positive into the "
                           "unit)")
