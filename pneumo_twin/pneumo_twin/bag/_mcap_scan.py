@@ -25,7 +25,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, ChunkIndex, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import CRCValidationError, breakup_chunk, get_chunk_data_stream
 
 from pneumo_twin.bag.writer import CHANNEL_RECORD_NAME
 
@@ -94,6 +94,49 @@ def _chunk_records(content):
     channels = [r for r in records if isinstance(r, Channel)]
     messages = [r for r in records if isinstance(r, Message)]
     return schemas, channels, messages
+
+
+def _chunk_stream(content):
+    """The records of an intact chunk record body, parsed as they are consumed.
+
+    Decompression and the CRC are checked before the first record (``_ChunkError`` if they
+    fail), so the records are the ones written and parsing them one by one spreads the work
+    over the messages (a reader that publishes as it reads, like ``replay``, is not held up for
+    a whole chunk). A chunk without a CRC is parsed whole first (``breakup_chunk``), so that a
+    damaged one is still skipped as a whole.
+    """
+    try:
+        chunk = Chunk.read(_stream(content))
+    except _PARSE_ERRORS:
+        raise _ChunkError("chunk header is damaged") from None
+    if chunk.uncompressed_size > _LARGEST_CHUNK:
+        raise _ChunkError(f"chunk header claims {chunk.uncompressed_size} B uncompressed")
+    if not chunk.uncompressed_crc:
+        schemas, channels, messages = _chunk_records(content)
+        return iter(schemas + channels + messages)
+    try:
+        stream, length = get_chunk_data_stream(chunk, validate_crc=True)
+    except CRCValidationError:
+        raise _ChunkError("CRC mismatch") from None
+    except _PARSE_ERRORS as error:
+        raise _ChunkError(f"{chunk.compression or 'uncompressed'} data is damaged "
+                          f"({type(error).__name__})") from None
+    return _records_of(stream, length)
+
+
+def _records_of(stream, length):
+    """Schema, Channel and Message records of a decompressed, CRC-checked chunk."""
+    while stream.count < length:
+        opcode = stream.read1()
+        size = stream.read8()
+        if opcode == Opcode.MESSAGE:
+            yield Message.read(stream, size)
+        elif opcode == Opcode.SCHEMA:
+            yield Schema.read(stream)
+        elif opcode == Opcode.CHANNEL:
+            yield Channel.read(stream)
+        else:
+            stream.read(size)
 
 
 @dataclass
@@ -300,14 +343,18 @@ class FileScan:
             body = data[pos + 9:stop]
             if opcode == Opcode.CHUNK:
                 try:
-                    schemas, channels, messages = _chunk_records(body)
+                    records = _chunk_stream(body)
                 except _ChunkError as error:
                     damaged = True
                     yield self._corrupt_chunk(data, pos, stop, limit, str(error.args[0]))
                 else:
-                    self.schemas.update((s.id, s) for s in schemas)
-                    self.channels.update((c.id, c) for c in channels)
-                    yield from messages
+                    for record in records:
+                        if record.__class__ is Message:
+                            yield record
+                        elif isinstance(record, Schema):
+                            self.schemas[record.id] = record
+                        else:
+                            self.channels[record.id] = record
             elif opcode == Opcode.MESSAGE:
                 try:
                     if length < 22:

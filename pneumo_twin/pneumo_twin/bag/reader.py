@@ -272,23 +272,25 @@ class BagReader:
         first, last, count = None, None, 0
         for path in self.files:
             scan = FileScan(path, self.problems, self._known_types, _make_problem)
+            file_name = str(path)
             resolved = {}
             unknown = Counter()
             for record in scan.records():
-                if isinstance(record, Lost):
-                    problem = dataclasses.replace(self.problems[record.index], lost=True,
-                                                  lost_after_ns=last_log)
-                    self.problems[record.index] = problem
-                    if not record.open_ended:
-                        pending.append(record.index)
+                if record.__class__ is not Message:
+                    if isinstance(record, Lost):
+                        problem = dataclasses.replace(self.problems[record.index], lost=True,
+                                                      lost_after_ns=last_log)
+                        self.problems[record.index] = problem
+                        if not record.open_ended:
+                            pending.append(record.index)
                     continue
-                if not isinstance(record, Message):
-                    continue
-                last_log = record.log_time
-                for index in pending:
-                    self.problems[index] = dataclasses.replace(self.problems[index],
-                                                               lost_before_ns=record.log_time)
-                pending.clear()
+                log_time = record.log_time
+                last_log = log_time
+                if pending:
+                    for index in pending:
+                        self.problems[index] = dataclasses.replace(self.problems[index],
+                                                                   lost_before_ns=log_time)
+                    pending.clear()
                 entry = resolved.get(record.channel_id)
                 if entry is None:
                     channel = scan.channel(record.channel_id)
@@ -308,11 +310,12 @@ class BagReader:
                     continue
                 self.topics[channel.topic].message_count += 1
                 count += 1
-                first = record.log_time if first is None else min(first, record.log_time)
-                last = record.log_time if last is None else max(last, record.log_time)
-                yield BagMessage(channel.topic, schema.name, bytes(record.data),
-                                 record.log_time, record.publish_time, record.sequence,
-                                 str(path))
+                if first is None or log_time < first:
+                    first = log_time
+                if last is None or log_time > last:
+                    last = log_time
+                yield BagMessage(channel.topic, schema.name, record.data, log_time,
+                                 record.publish_time, record.sequence, file_name)
             for channel_id, lost in sorted(unknown.items()):
                 self.problems.append(Problem(str(path), "missing_channel",
                                              f"{lost} message(s) on channel id {channel_id}, "
