@@ -187,7 +187,8 @@ def test_command_exits_nonzero_with_one_line_and_no_traceback(tmp_path, default_
 
 
 def test_command_accepts_the_default_plant():
-    result = subprocess.run([sys.executable, "-m", "pneumo_twin", "check"],
+    # --quick: no simulation (tests/robustness/test_config_fuzz.py runs the full pre-flight).
+    result = subprocess.run([sys.executable, "-m", "pneumo_twin", "check", "--quick"],
                             capture_output=True, text=True, timeout=60,
                             env={**os.environ, "PYTHONPATH": _pythonpath()})
     assert result.returncode == 0, result.stderr
