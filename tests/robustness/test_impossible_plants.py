@@ -224,3 +224,29 @@ def test_set_options_against_the_real_node_tables(default_mapping):
         "--set unit_a:nosuch: actuator_node has no parameter 'nosuch'")
     assert validate_settings(plant, [("distribution", "grid_spacing", 0.0)])
     assert validate_settings(plant, [("unit_a", "lag_limit", 0.002)]) == []
+
+
+@pytest.mark.slow
+def test_a_load_that_would_move_faster_than_sound_is_refused(default_mapping):
+    """A moving mass of micrograms with a fixed throttle: the model would report a piston at
+    thousands of m/s; the pre-flight (and assess) refuse it, naming the mass."""
+    rng = random.Random(5)
+    mapping = _copy(default_mapping)
+    machine = mapping["plant"]["machines"][0]
+    machine["supply_model"] = "ideal"
+    for key in ("regulator", "inlet_pipe", "vessel"):
+        machine.pop(key)
+    machine["units"] = machine["units"][:1]
+    unit = machine["units"][0]
+    unit.pop("supply_pipe")
+    unit["work_cycle"].pop("forward_velocity_target")
+    unit["throttle_beta"]["orifice"]["sonic_conductance"] = 5.55e-9
+    for mass in (rng.uniform(1e-10, 1e-9), rng.uniform(0.5, 2.0)):
+        unit["load"]["moving_mass"] = mass
+        problems = preflight_problems(_plant(mapping), "plant.yaml")
+        if mass < 1e-3:
+            assert len(problems) == 1, problems
+            assert problems[0].startswith(f"plant.yaml: {UNIT.format(0)}.load.moving_mass = ")
+            assert "faster than sound" in problems[0]
+        else:
+            assert problems == []
