@@ -53,7 +53,7 @@ def format_time(ns):
     import datetime
 
     try:
-        moment = datetime.datetime.fromtimestamp(ns / 1e9, tz=datetime.timezone.utc)
+        moment = datetime.datetime.fromtimestamp(ns / 1e9, tz=datetime.UTC)
     except (OverflowError, OSError, ValueError):
         return f"{ns} ns"
     return moment.strftime("%Y-%m-%dT%H:%M:%S.%fZ")

@@ -116,7 +116,9 @@ def bounded_int(low, high):
 
 _SET_TARGETS = ("actuators", "distribution", "compressor", "controller")
 _NODE_MODULES = {"actuator": "actuator_node", "distribution": "distribution_node",
-                 "compressor": "compressor_node", "controller": "cycle_controller"}
+                 "compressor": "compressor_node", "controller": "cycle_controller",
+                 "machine": "machine_node"}
+_COMPOSED_UNIT_PARAMS = ("drop_every_n_draw",)   # a unit's own settings of a machine_node
 _LAUNCHER_PARAMS = ("config", "machine", "unit", "cycles")  # set by the launcher itself
 
 
@@ -153,7 +155,7 @@ def _value_problem(param, value):
     return None
 
 
-def validate_settings(plant, settings, tables=None):
+def validate_settings(plant, settings, tables=None, layout="nodes"):
     """Problems of ``--set TARGET:NAME=VALUE`` settings, one line each (empty: all valid).
 
     Parameters
@@ -164,6 +166,9 @@ def validate_settings(plant, settings, tables=None):
         ``(target, name, value)`` as parsed from ``--set`` (the value read as YAML).
     tables : dict, optional
         ``{kind: Param table}``; default :func:`node_parameter_tables`.
+    layout : {"nodes", "composed"}
+        In the ``composed`` layout the actuators', distribution's and controller's settings
+        are the machine node's, and a unit's own are ``drop_every_n_draw``.
 
     Returns
     -------
@@ -179,6 +184,23 @@ def validate_settings(plant, settings, tables=None):
         elif target in _SET_TARGETS:
             kind = target
         else:
+            kind = None
+        if kind is not None and layout == "composed" and kind != "compressor":
+            if target in units:
+                params = {p.name: p for p in tables["actuator"]
+                          if p.name in _COMPOSED_UNIT_PARAMS}
+                if name not in params:
+                    problems.append(f"--set {target}:{name}: a unit of a machine_node has no "
+                                    f"parameter {name!r} of its own (it has: "
+                                    f"{', '.join(params)}; set the machine's with "
+                                    "actuators:NAME=VALUE)")
+                    continue
+                reason = _value_problem(params[name], value)
+                if reason:
+                    problems.append(f"--set {target}:{name}={excerpt(value)}: must be {reason}")
+                continue
+            kind = "machine"
+        if kind is None:
             problems.append(f"--set {target}:{name}: no node {target!r}; TARGET is a unit name "
                             f"({', '.join(units)}), actuators, distribution, compressor or "
                             "controller")

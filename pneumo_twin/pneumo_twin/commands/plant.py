@@ -30,7 +30,9 @@ import sys
 import time
 from pathlib import Path
 
-from pneumo_twin.commands.common import add_config_argument, fail, load_plant_or_exit
+from pneumo_twin.commands.common import (add_config_argument, fail, load_plant_or_exit,
+                                        positive_float, positive_int, preflight_problems,
+                                        validate_settings)
 from pneumo_twin.plant.report import published_totals, write_report
 from pneumo_twin.plant.runner import PlantRunner
 from pneumo_twin.plant.specs import LAYOUTS, parse_settings
@@ -53,9 +55,9 @@ def add_plant_arguments(parser, default_duration=None, default_record=False):
     mode.add_argument("--single-process", action="store_true",
                       help="every node in this process (the default of the nodes layout)")
     stop = parser.add_mutually_exclusive_group()
-    stop.add_argument("--cycles", type=int, metavar="N",
+    stop.add_argument("--cycles", type=positive_int, metavar="N",
                       help="stop after N work cycles of every unit")
-    stop.add_argument("--duration", type=float, metavar="S", default=default_duration,
+    stop.add_argument("--duration", type=positive_float, metavar="S", default=default_duration,
                       help="stop after S seconds of cycling"
                            + (f" (default {default_duration:g})" if default_duration else ""))
     parser.add_argument("--set", action="append", default=[], metavar="TARGET:NAME=VALUE",
@@ -63,7 +65,7 @@ def add_plant_arguments(parser, default_duration=None, default_record=False):
                              "compressor or controller")
     parser.add_argument("--supply-model", choices=("ideal", "extended"),
                         help="override every machine's supply model")
-    parser.add_argument("--grid-spacing", type=float, metavar="M",
+    parser.add_argument("--grid-spacing", type=positive_float, metavar="M",
                         help="supply pipe cell width [m] (extended supply)")
     parser.add_argument("--record", action=argparse.BooleanOptionalAction, default=None,
                         help="record every twin topic and /diagnostics into a rosbag2 MCAP "
@@ -112,6 +114,12 @@ def start_runner(args, config_path, plant, log_dir=None, record_dir=None):
 
     try:
         settings = parse_settings(args.set)
+    except ValueError as error:
+        fail(error)
+    problems = validate_settings(plant, settings, layout=args.layout)
+    if problems:
+        fail("\n".join(problems))
+    try:
         processes = (args.processes if args.processes is not None
                      else args.layout == "composed" and not args.single_process)
         runner = PlantRunner(plant, config_path, processes=processes, cycles=args.cycles,
@@ -131,10 +139,9 @@ def execute(args, config_path, report_dir):
 
     path = config_path or str(default_config_path())
     plant = load_plant_or_exit(path)
-    if args.cycles is not None and args.cycles < 1:
-        fail(f"--cycles {args.cycles}: must be >= 1")
-    if args.duration is not None and not args.duration > 0:
-        fail(f"--duration {args.duration}: must be > 0")
+    problems = preflight_problems(plant, path, simulate=False, work=False)
+    if problems:
+        fail("\n".join(problems))
     record_dir = record_dir_of(args, report_dir)
     runner = start_runner(args, str(Path(path).resolve()), plant,
                           log_dir=Path(report_dir) / "logs" if report_dir else None,

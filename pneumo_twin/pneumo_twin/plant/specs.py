@@ -34,16 +34,6 @@ class NodeSpec:
     unit: str = ""
 
 
-def _params_of(kind):
-    """Parameter names a node kind declares (its ``PARAMS``)."""
-    from importlib import import_module
-
-    module = {"machine": "machine_node", "actuator": "actuator_node",
-              "distribution": "distribution_node", "controller": "cycle_controller",
-              "compressor": "compressor_node"}[kind]
-    return {param.name for param in import_module(f"pneumo_twin.nodes.{module}").PARAMS}
-
-
 def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
                 grid_spacing=None, layout="composed"):
     """The ``NodeSpec`` s of a plant (configuration order).
@@ -67,7 +57,8 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
     Raises
     ------
     ValueError
-        For a setting no node takes (unknown target or parameter name), in one line.
+        For a setting whose target is no node of the plant, in one line (the names and values
+        are checked before, by ``commands.common.validate_settings``).
     """
     if layout not in LAYOUTS:
         raise ValueError(f"layout {layout!r}: must be one of {', '.join(LAYOUTS)}")
@@ -100,7 +91,6 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
         if layout == "composed" and target in units:
             matched = [s for s in specs if s.kind == "machine" and s.machine == units[target]]
             key = f"{target}.{name}"
-            known = {"drop_every_n_draw"}
         else:
             kinds = {"actuators": "actuator", "distribution": "distribution",
                      "controller": "controller", "compressor": "compressor"}
@@ -109,13 +99,9 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
                 kind = "machine"
             matched = [s for s in specs if (kind is not None and s.kind == kind)
                        or (layout == "nodes" and target == s.unit)]
-            known = set().union(*(_params_of(s.kind) for s in matched)) if matched else set()
         if not matched:
             raise ValueError(f"--set {target}:{name}: no node {target!r} (a unit name, "
                              f"actuators, distribution, compressor or controller)")
-        if name not in known:
-            raise ValueError(f"--set {target}:{name}: {target} has no parameter {name!r} "
-                             f"(it has: {', '.join(sorted(known))})")
         for spec in matched:
             spec.params[key] = value
     return specs
@@ -132,8 +118,13 @@ def ros_value(value):
 
 
 def parse_settings(items):
-    """``TARGET:NAME=VALUE`` strings -> ``[(target, name, value)]``; ValueError if malformed."""
-    import yaml
+    """``TARGET:NAME=VALUE`` strings -> ``[(target, name, value)]``; ValueError if malformed.
+
+    VALUE is read by the configuration's strict YAML reader (``config.parse_yaml``: no
+    ambiguous numbers such as ``1_000``).
+    """
+    from pneumo_twin.config import parse_yaml
+    from pneumo_twin.errors import ConfigError
 
     settings = []
     for item in items:
@@ -141,6 +132,9 @@ def parse_settings(items):
         name, eq, text = rest.partition("=")
         if not (sep and eq and target and name):
             raise ValueError(f"--set {item!r}: must be TARGET:NAME=VALUE")
-        value = yaml.safe_load(text)
+        try:
+            value = parse_yaml(text, f"--set {item}")
+        except ConfigError as error:
+            raise ValueError(str(error).splitlines()[0]) from None
         settings.append((target, name, value if value is not None else ""))
     return settings
