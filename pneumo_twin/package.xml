@@ -15,6 +15,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- hmi_bridge: websockets (rosdep python3-websockets) and foxglove-websocket (PyPI only,
+       pinned in requirements.lock) -->
+  <exec_depend>python3-websockets</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -23,6 +23,7 @@ NODES = [
     ("compressor_node", "pneumo_twin.nodes.compressor_node:main"),
     ("cycle_controller", "pneumo_twin.nodes.cycle_controller:main"),
     ("recorder", "pneumo_twin.nodes.recorder:main"),
+    ("hmi_bridge", "pneumo_twin.nodes.hmi_bridge:main"),
 ]
 
 # Plain command-line tools (also installed to lib/pneumo_twin/).
@@ -34,6 +35,8 @@ setup(
     name=PACKAGE,
     version=VERSION,
     packages=find_packages(exclude=["test", "tests"]),
+    # the dashboard page of the hmi_bridge (served from the installed package)
+    package_data={"pneumo_twin.hmi": ["static/*.html", "static/*.js", "static/*.css"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -41,6 +44,8 @@ setup(
         # pneumo_twin.config.default_config_path() in an install without the repo.
         (f"share/{PACKAGE}/config", sorted(str(p) for p in Path("config").glob("*.yaml"))),
         (f"share/{PACKAGE}/records", sorted(str(p) for p in Path("records").glob("*.csv"))),
+        (f"share/{PACKAGE}/config/foxglove",
+         sorted(str(p) for p in Path("config/foxglove").glob("*.json"))),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

@@ -4,7 +4,7 @@ Usage::
 
     pneumo-twin plant [CONFIG] [--processes | --single-process] [--cycles N | --duration S]
                       [--report DIR] [--set TARGET:NAME=VALUE ...]
-                      [--record [--record-dir DIR]] [--quiet]
+                      [--record [--record-dir DIR]] [--hmi [PORT]] [--quiet]
 
 Per machine: one ``distribution_node``, one ``actuator_node`` per unit and one
 ``cycle_controller``; one ``compressor_node`` for the plant; and, in this process, a monitor
@@ -82,7 +82,7 @@ class NodeSpec:
 
 
 def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
-                grid_spacing=None):
+                grid_spacing=None, hmi_port=None):
     """The ``NodeSpec`` s of a plant (configuration order).
 
     Parameters
@@ -96,6 +96,9 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
         Extra parameters (see the module docstring).
     supply_model, grid_spacing : optional
         Distribution overrides.
+    hmi_port : int, optional
+        Add the ``hmi_bridge`` (Foxglove WebSocket on this port, dashboard on its
+        ``http_port``).
     """
     specs = []
     for machine in plant.machines:
@@ -116,6 +119,8 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
                               dict(base, cycles=int(cycles)), machine.name))
     specs.append(NodeSpec("compressor", "compressor_node", "plant_compressor",
                           {"config": str(config_path)}))
+    if hmi_port is not None:
+        specs.append(NodeSpec("hmi", "hmi_bridge", "plant_hmi_bridge", {"port": int(hmi_port)}))
     for target, name, value in settings:
         matched = [s for s in specs if target == s.unit or target == s.kind
                    or (target == "actuators" and s.kind == "actuator")]
@@ -500,7 +505,7 @@ class PlantRunner:
 
     def __init__(self, plant, config_path, *, processes=False, cycles=None, duration=None,
                  settings=(), print_table=True, supply_model=None, grid_spacing=None,
-                 log_dir=None, out=sys.stdout, record_dir=None):
+                 log_dir=None, out=sys.stdout, record_dir=None, hmi_port=None):
         if not processes:
             # one GIL: shorter distribution ticks keep the actuators' ticks on time
             settings = [("distribution", "rate", SINGLE_PROCESS_DISTRIBUTION_RATE)] \
@@ -513,7 +518,7 @@ class PlantRunner:
         self.out = out
         self.specs = plant_specs(plant, self.config_path, cycles=cycles or 0,
                                  settings=settings, supply_model=supply_model,
-                                 grid_spacing=grid_spacing)
+                                 grid_spacing=grid_spacing, hmi_port=hmi_port)
         self.monitor = Monitor(plant, print_table=print_table, out=out)
         self.children = []
         self.nodes = []
@@ -576,7 +581,7 @@ class PlantRunner:
         self.cpu_seconds = self.child_cpu_seconds()
         self.cpu_wall = time.time() - self.started_wall
         deadline = time.monotonic() + STOP_TIMEOUT
-        for kinds in (("controller", "actuator"), ("distribution", "compressor")):
+        for kinds in (("controller", "actuator"), ("distribution", "compressor"), ("hmi",)):
             group = [(spec, child) for spec, child in self.children if spec.kind in kinds]
             for _, child in group:
                 if child.poll() is None:
@@ -599,9 +604,11 @@ class PlantRunner:
         from pneumo_twin.nodes.compressor_node import CompressorNode
         from pneumo_twin.nodes.cycle_controller import CycleController
         from pneumo_twin.nodes.distribution_node import DistributionNode
+        from pneumo_twin.nodes.hmi_bridge import HmiBridge
 
         classes = {"actuator": ActuatorNode, "distribution": DistributionNode,
-                   "compressor": CompressorNode, "controller": CycleController}
+                   "compressor": CompressorNode, "controller": CycleController,
+                   "hmi": HmiBridge}
         for spec in self.specs:
             overrides = [Parameter(name, value=value) for name, value in spec.params.items()]
             self.nodes.append(classes[spec.kind](spec.name, context=context,
@@ -947,6 +954,10 @@ def add_plant_arguments(parser, default_duration=None, default_record=False):
                         help="bag directory to create (implies --record; default "
                              "<report folder>/bag, else pneumo_bag_<date-time>)")
     parser.set_defaults(record_by_default=default_record)
+    parser.add_argument("--hmi", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                        help="also start the hmi_bridge: the twin's topics on the Foxglove "
+                             "WebSocket protocol at PORT (default 8765) and the plant dashboard "
+                             "at http://<host>:8080/ (--set hmi:http_port=N to change)")
     parser.add_argument("--quiet", action="store_true", help="no live table")
 
 
@@ -999,7 +1010,7 @@ def start_runner(args, config_path, plant, log_dir=None, record_dir=None):
                              duration=args.duration, settings=settings,
                              print_table=not args.quiet, supply_model=args.supply_model,
                              grid_spacing=args.grid_spacing, log_dir=log_dir,
-                             record_dir=record_dir)
+                             record_dir=record_dir, hmi_port=getattr(args, "hmi", None))
     except ValueError as error:
         fail(error)
     return runner
@@ -1021,6 +1032,9 @@ def execute(args, config_path, report_dir):
                           record_dir=record_dir)
     if record_dir is not None:
         print(f"recording to {runner.recording.bag_dir}", file=sys.stderr)
+    for spec in (s for s in runner.specs if s.kind == "hmi"):
+        print(f"HMI: Foxglove at ws://localhost:{spec.params['port']}, dashboard at "
+              f"http://localhost:{spec.params.get('http_port', 8080)}/", file=sys.stderr)
     try:
         runner.run()
     except PlantError as error:
