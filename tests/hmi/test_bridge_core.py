@@ -236,7 +236,9 @@ def test_stop_ends_the_thread_and_closes_both_ports():
     assert srv.running and port and http_port
     srv.stop()
     assert not srv.running
-    assert thread_names() == before
+    # no thread of the server left (a thread of an earlier test may still be ending)
+    wait_until(lambda: thread_names()[0] == before[0] and thread_names()[1] <= before[1], 5,
+               "the server's threads to end")
     for p in (port, http_port):
         with pytest.raises(OSError):
             urllib.request.urlopen(f"http://127.0.0.1:{p}/", timeout=2)

@@ -195,6 +195,7 @@ class HmiServer:
             self._start_error = error
             self._started.set()
             loop.run_until_complete(self._close())
+            loop.run_until_complete(loop.shutdown_default_executor())
             loop.close()
             return
         self._started.set()
@@ -207,6 +208,7 @@ class HmiServer:
                 task.cancel()
             loop.run_until_complete(asyncio.gather(*pending, return_exceptions=True))
             loop.run_until_complete(loop.shutdown_asyncgens())
+            loop.run_until_complete(loop.shutdown_default_executor())   # getaddrinfo's thread
             loop.close()
 
     async def _open(self):
