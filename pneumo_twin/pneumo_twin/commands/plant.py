@@ -35,6 +35,11 @@ has matched its publishers before publishing, and it stops after the last node
 compares its counts per topic with the ``published:<topic>`` counts of the nodes' last
 diagnostics.
 
+HMIs (``--hmi [PORT]``): the ``hmi_bridge`` node, in a process of its own in both modes (like
+the recorder, it takes no time from the twin's executor), serves every twin topic and
+``/diagnostics`` on the Foxglove WebSocket protocol at PORT (default 8765) and the plant
+dashboard over HTTP (its ``http_port``, default 8080; ``--set hmi:http_port=N``).
+
 Offers: add_arguments, run, PlantRunner, NodeSpec, plant_specs, Monitor, write_report,
 PlantRecording, twin_topics.
 """
@@ -67,6 +72,7 @@ RECORDER_NODE = "plant_recorder"
 RECORDER_START_TIMEOUT = 30.0  # [s] for the recorder process to build its node (imports)
 RECORDER_STOP_TIMEOUT = 15.0   # [s] for it to close the bag after SIGINT, then SIGKILL
 RECORDER_DISCOVERY_PERIOD = 0.1  # [s] its graph polling period
+OWN_PROCESS_KINDS = ("hmi",)     # nodes in a process of their own in both modes
 
 
 @dataclass
@@ -540,14 +546,14 @@ class PlantRunner:
         self._stop.set()
 
     # processes
-    def _start_processes(self):
+    def _start_processes(self, kinds=None):
         from ament_index_python.packages import get_package_prefix
 
         from pneumo_twin.nodes.common import RECORDER_ENV
 
         lib = Path(get_package_prefix("pneumo_twin")) / "lib" / "pneumo_twin"
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        for spec in self.specs:
+        for spec in (s for s in self.specs if kinds is None or s.kind in kinds):
             args = [str(lib / spec.executable), "--ros-args", "-r", f"__node:={spec.name}"]
             for name, value in spec.params.items():
                 args += ["-p", f"{name}:={_ros_value(value)}"]
@@ -604,12 +610,10 @@ class PlantRunner:
         from pneumo_twin.nodes.compressor_node import CompressorNode
         from pneumo_twin.nodes.cycle_controller import CycleController
         from pneumo_twin.nodes.distribution_node import DistributionNode
-        from pneumo_twin.nodes.hmi_bridge import HmiBridge
 
         classes = {"actuator": ActuatorNode, "distribution": DistributionNode,
-                   "compressor": CompressorNode, "controller": CycleController,
-                   "hmi": HmiBridge}
-        for spec in self.specs:
+                   "compressor": CompressorNode, "controller": CycleController}
+        for spec in (s for s in self.specs if s.kind not in OWN_PROCESS_KINDS):
             overrides = [Parameter(name, value=value) for name, value in spec.params.items()]
             self.nodes.append(classes[spec.kind](spec.name, context=context,
                                                  parameter_overrides=overrides))
@@ -648,6 +652,7 @@ class PlantRunner:
                 self._wait_for_recorder()
             for node in self.nodes:
                 self.executor.add_node(node)
+            self._start_processes(OWN_PROCESS_KINDS)   # the hmi_bridge takes no time from them
 
     def _wait_for_recorder(self):
         """Hold the (not yet spun) nodes until the recorder matched their publishers."""
@@ -708,6 +713,8 @@ class PlantRunner:
         self.monitor.node = None
         self.executor.shutdown(timeout_sec=1.0)
         context.try_shutdown()
+        if not self.processes and self.children:     # the own-process nodes (hmi_bridge)
+            self._stop_processes()
         if self.recording is not None:    # after the last node: the bag holds all they sent
             self.recording.stop()
 

@@ -22,6 +22,7 @@ Offers: HmiServer, ClientStats, SUBPROTOCOL.
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import struct
 import threading
@@ -66,6 +67,7 @@ class _Client:
         self.queue = ClientQueue(capacity)
         self.wake = asyncio.Event()
         self.state = None          # the library's ClientState, once it made it
+        self.control = deque()     # JSON messages (advertise, ...), sent before any data
         self.sent = 0
         self.writer = None
 
@@ -217,7 +219,10 @@ class HmiServer:
         logger.propagate = False
         self._server = _Server(self, self.host, self.port, self.name,
                                supported_encodings=["cdr"], logger=logger,
-                               server_kwargs={"compression": None, "max_size": 1 << 20})
+                               server_kwargs={"compression": None, "max_size": 1 << 20,
+                                              # no keepalive ping: it would write beside
+                                              # the writer task (one writer per connection)
+                                              "ping_interval": None})
         self._server.set_listener(_Listener(self))
         self._server.start()
         opened = asyncio.ensure_future(self._server.wait_opened())
@@ -377,6 +382,10 @@ class HmiServer:
                 if client.state is None:
                     await asyncio.sleep(0.005)
             while True:
+                if client.control:
+                    await connection.send(json.dumps(client.control.popleft(),
+                                                     separators=(",", ":")))
+                    continue
                 item = queue.take()
                 if item is None:
                     client.wake.clear()
@@ -391,9 +400,13 @@ class HmiServer:
             pass
 
     def _control(self, connection, message):
-        """Send a JSON message to one client in a task of its own (a slow client delays only
-        itself)."""
-        asyncio.ensure_future(self._server._send_json(connection, message))
+        """Send a JSON message to one client through its writer (a slow client delays only
+        itself; the writer is the only task that writes to the connection)."""
+        client = self._clients.get(connection)
+        if client is None:
+            return
+        client.control.append(message)
+        client.wake.set()
 
     def _replay_history(self, state, subscriptions):
         client = self._clients.get(state.connection)
@@ -405,8 +418,8 @@ class HmiServer:
             if not history:
                 continue
             for log_time, data in list(history):
-                if client.queue.put((entry["id"], log_time, data)):
-                    client.wake.set()
+                client.queue.put((entry["id"], log_time, data))
+            client.wake.set()
 
     def _subscribed_changed(self, channel_id, subscribed):
         with self._lock:

@@ -1,0 +1,187 @@
+"""The hmi_bridge serving the default plant: channels, decoded values, latency, a stalled client.
+
+One plant for the module (``live_plant``, conftest.py): every node in one process with the
+bridge, as ``pneumo-twin plant --hmi`` runs it. The WebSocket clients are ``hmilib``'s and
+decode with ``rosbags`` from the advertised schema text: no code of the bridge on that side.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from bagtools import leaf_values, same
+from hmilib import FoxgloveClient, StalledClient, percentile, rosbags_decoder
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
+
+HERE = Path(__file__).resolve().parent
+LATENCY_P99_LIMIT = 0.050   # [s] publish -> client, at the default plant
+LAG_P99_TOLERANCE = 1e-3    # [s] actuator lag p99 with a stalled client vs without
+PHASE_S = 2.5               # [s] each phase of the side-by-side comparison
+PHASES = 6                  # alternating: without, with the stalled client, without, ...
+
+
+def test_every_twin_topic_is_advertised_as_foxglove_bridge_does(live_plant):
+    from pneumo_twin.bag.msgdef import full_definition, normalize_type
+    from pneumo_twin.commands.plant import twin_topics
+
+    expected = {name: normalize_type(f"{t.__module__.split('.')[0]}/{t.__name__}")
+                for name, t, _ in twin_topics(live_plant.plant)}
+    with FoxgloveClient(live_plant.port) as client:
+        channels = client.wait_for_topics(sorted(expected), timeout=20)
+    for topic, type_name in expected.items():
+        channel = channels[topic]
+        assert channel["encoding"] == "cdr"
+        assert channel["schemaName"] == type_name
+        assert channel["schemaEncoding"] == "ros2msg"
+        assert channel["schema"] == full_definition(type_name)   # the recorder's schema text
+
+
+def test_decoded_messages_equal_the_ones_published_on_dds(live_plant):
+    report_topic, plant_topic = live_plant.report_topic, "/plant/energy"
+    with FoxgloveClient(live_plant.port) as client:
+        channels = client.wait_for_topics([report_topic, plant_topic])
+        decode = {t: rosbags_decoder(c) for t, c in channels.items()}
+        known = {m.cycle_index for _, m in live_plant.received(report_topic)}
+        client.subscribe([report_topic, plant_topic])
+
+        def enough(messages):
+            reports = [decode[report_topic](m[2]).cycle_index for m in messages
+                       if m[0] == report_topic]
+            return (sum(m[0] == plant_topic for m in messages) >= 3
+                    and any(index not in known for index in reports))
+        messages = client.collect(enough, 30, "a new cycle report and three plant energies")
+    live_plant.wait(lambda: len(live_plant.received(plant_topic)) >= 3, 5, "DDS plant energy")
+    dds_reports = {m.cycle_index: m for _, m in live_plant.received(report_topic)}
+    dds_plant = {(m.header.stamp.sec, m.header.stamp.nanosec): m
+                 for _, m in live_plant.received(plant_topic)}
+    compared = {report_topic: 0, plant_topic: 0}
+    for topic, _, payload, _ in messages:
+        decoded = decode[topic](payload)
+        if topic == report_topic:
+            reference = dds_reports.get(decoded.cycle_index)
+        else:
+            reference = dds_plant.get((decoded.header.stamp.sec, decoded.header.stamp.nanosec))
+        if reference is None:   # a history message from before the test's subscription
+            continue
+        ours, theirs = leaf_values(decoded), leaf_values(reference)
+        assert set(ours) == set(theirs), topic
+        differ = [k for k in ours if not same(ours[k], theirs[k])]
+        assert not differ, f"{topic}: {differ} differ ({[(ours[k], theirs[k]) for k in differ]})"
+        compared[topic] += 1
+    assert compared[report_topic] >= 1 and compared[plant_topic] >= 3, compared
+    # the report carries the physics: positive air mass and energy, E_r = E_c / E_ss
+    report = max(dds_reports.values(), key=lambda m: m.cycle_index)
+    assert report.air_mass > 0 and report.energy > 0
+    assert report.energy_ratio == pytest.approx(report.energy / report.steady_state_energy)
+
+
+def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
+    """A probe topic published at 100 Hz, stamped at publication, received by a client process
+    that subscribes to every channel (the bridge carries the whole plant's traffic)."""
+    from pneumo_msgs.msg import ActuatorState
+
+    seconds = 5.0
+    client = subprocess.Popen([sys.executable, str(HERE / "latency_client.py"),
+                               str(live_plant.port), live_plant.probe_topic, str(seconds)],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert client.stdout.readline().strip() == "SUBSCRIBED"
+        probe = live_plant.probe
+        live_plant.wait(lambda: probe.get_subscription_count() > 0, 10,
+                        "the bridge's subscription to the probe")
+        clock = live_plant.dds_node.get_clock()
+        end = time.monotonic() + seconds
+        next_publication = time.monotonic()
+        while time.monotonic() < end:
+            msg = ActuatorState()
+            msg.header.stamp = clock.now().to_msg()
+            probe.publish(msg)
+            next_publication += 0.01
+            time.sleep(max(0.0, next_publication - time.monotonic()))
+        out, _ = client.communicate(timeout=30)
+    finally:
+        if client.poll() is None:
+            client.kill()
+            client.wait()
+    result = json.loads(out.strip().splitlines()[-1])
+    latencies, counts = result["latencies"], result["counts"]
+    states = [f"/{m}/{u}/state" for m, u in live_plant.units]
+    assert all(counts.get(t, 0) > 100 for t in states), counts    # the plant's 100 Hz streams
+    assert len(latencies) > 300, len(latencies)
+    p99 = percentile(latencies, 99)
+    print(f"probe latency over {len(latencies)} messages ({sum(counts.values())} messages on "
+          f"{len(counts)} topics received): p50 {percentile(latencies, 50) * 1e3:.2f} ms, "
+          f"p99 {p99 * 1e3:.2f} ms, max {max(latencies) * 1e3:.2f} ms")
+    assert p99 < LATENCY_P99_LIMIT
+
+
+def _lag_slices(plant, marks):
+    """Per phase, the lags [s] of every actuator tick in it (from the nodes' own records)."""
+    phases = [[] for _ in range(len(marks) - 1)]
+    for key, node in plant.actuators.items():
+        lags = list(node._lags)
+        ticks_now = node.stats["ticks"]
+        for i in range(len(marks) - 1):
+            start, end = marks[i][key], marks[i + 1][key]
+            # lags[-1] is tick ticks_now; tick k is at index len - 1 - (ticks_now - k)
+            first = len(lags) - (ticks_now - start)
+            last = len(lags) - (ticks_now - end)
+            assert first >= 0, "phase older than the lag history"
+            phases[i] += lags[first:last]
+    return phases
+
+
+def _dropped(plant):
+    status = plant.bridge_status()
+    return int(status[2]["dropped"]) if status else 0
+
+
+def test_a_client_that_never_reads_does_not_slow_the_twin(live_plant):
+    """Side by side in one run: phases without a stalled client's subscriptions alternate with
+    phases where a client that never reads subscribes to every channel; the actuators' lag p99
+    of both kinds of phase, under the same background load, agree within 1 ms; the bridge drops
+    that client's messages and counts them on /diagnostics (WARN while dropping)."""
+    from hmilib import _frame
+
+    stalled = StalledClient(live_plant.port)      # every channel
+    try:
+        # fill the socket buffers to it: its writer is blocked and its queue drops
+        live_plant.wait(lambda: _dropped(live_plant) > 0, 60, "the stalled client's first drop")
+        ids = [i + 1 for i in range(len(stalled.topics))]
+        unsubscribe = json.dumps({"op": "unsubscribe", "subscriptionIds": ids})
+        subscribe = json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": i, "channelId": stalled.channels[t]} for i, t in zip(ids, stalled.topics)]})
+        stalled.sock.sendall(_frame(unsubscribe))
+        time.sleep(1.5)                     # a diagnostics period: the count settles
+        marks, dropped = [], []
+        for phase in range(PHASES):
+            with_client = phase % 2 == 1
+            if phase:
+                stalled.sock.sendall(_frame(subscribe if with_client else unsubscribe))
+                time.sleep(0.3)             # the bridge (un)subscribes on DDS
+            before = _dropped(live_plant)
+            marks.append({k: n.stats["ticks"] for k, n in live_plant.actuators.items()})
+            time.sleep(PHASE_S)
+            dropped.append(_dropped(live_plant) - before)
+        marks.append({k: n.stats["ticks"] for k, n in live_plant.actuators.items()})
+        phases = _lag_slices(live_plant, marks)
+    finally:
+        stalled.close()
+    without = [lag for i, p in enumerate(phases) if i % 2 == 0 for lag in p]
+    with_stalled = [lag for i, p in enumerate(phases) if i % 2 == 1 for lag in p]
+    p99_without, p99_with = percentile(without, 99), percentile(with_stalled, 99)
+    print(f"actuator lag p99: {p99_without * 1e3:.3f} ms without, {p99_with * 1e3:.3f} ms with "
+          f"a stalled client ({len(without)} / {len(with_stalled)} ticks); dropped per phase "
+          f"(/diagnostics) {dropped}")
+    assert len(without) > 200 and len(with_stalled) > 200
+    # the stalled client was sent everything the bridge forwards, and lost it, counted
+    assert all(dropped[i] > 0 for i in range(1, PHASES, 2)), dropped
+    assert p99_with - p99_without < LAG_P99_TOLERANCE
+    levels = [s.level for _, a in live_plant.received("/diagnostics") for s in a.status
+              if s.name == "pneumo_twin/plant/hmi_bridge"]
+    assert b"\x01" in levels or 1 in levels, "no WARN while dropping"
