@@ -7,6 +7,7 @@ decode with ``rosbags`` from the advertised schema text: no code of the bridge o
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -21,8 +22,9 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
 HERE = Path(__file__).resolve().parent
 LATENCY_P99_LIMIT = 0.050   # [s] publish -> client, at the default plant
 LAG_P99_TOLERANCE = 1e-3    # [s] actuator lag p99 with a stalled client vs without
-PHASE_S = 2.5               # [s] each phase of the side-by-side comparison
-PHASES = 6                  # alternating: without, with the stalled client, without, ...
+PHASE_S = 2.0               # [s] each phase of the side-by-side comparison
+PHASES = 8                  # alternating: without, with the stalled client, without, ...
+REAL_TIME_LAG = 5e-3        # [s] the actuators' own overrun limit (lag_limit)
 
 
 def test_every_twin_topic_is_advertised_as_foxglove_bridge_does(live_plant):
@@ -181,7 +183,11 @@ def test_a_client_that_never_reads_does_not_slow_the_twin(live_plant):
     assert len(without) > 200 and len(with_stalled) > 200
     # the stalled client was sent everything the bridge forwards, and lost it, counted
     assert all(dropped[i] > 0 for i in range(1, PHASES, 2)), dropped
-    assert p99_with - p99_without < LAG_P99_TOLERANCE
     levels = [s.level for _, a in live_plant.received("/diagnostics") for s in a.status
               if s.name == "pneumo_twin/plant/hmi_bridge"]
     assert b"\x01" in levels or 1 in levels, "no WARN while dropping"
+    if p99_without > REAL_TIME_LAG:
+        pytest.skip(f"this machine is too loaded to judge: the actuators' lag p99 is "
+                    f"{p99_without * 1e3:.1f} ms without the client, over their own real-time "
+                    f"limit {REAL_TIME_LAG * 1e3:g} ms (load average {os.getloadavg()[0]:.1f})")
+    assert p99_with - p99_without < LAG_P99_TOLERANCE

@@ -24,6 +24,7 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import socket
 import struct
 import threading
 import warnings
@@ -45,6 +46,7 @@ SUBPROTOCOL = "foxglove.websocket.v1"
 _MESSAGE_DATA = struct.Struct("<BIQ")   # opcode 1, subscription id, timestamp [ns]
 START_TIMEOUT = 10.0   # [s] for the loop thread to bind its sockets
 STOP_TIMEOUT = 5.0     # [s] for it to close them and end
+DEFAULT_SEND_BUFFER = 131072   # [B] SO_SNDBUF of a client socket (Linux doubles it)
 
 
 @dataclass(frozen=True)
@@ -136,12 +138,16 @@ class HmiServer:
         Per-client queue [messages]: the oldest is dropped when full.
     history_depth : int
         Messages kept per latched topic for new subscribers [messages].
+    send_buffer : int
+        Kernel send buffer of each client's socket [B] (``SO_SNDBUF``; 0: the system's
+        autotuned one, up to megabytes). Together with the queue it bounds how old the data a
+        slow client receives can be: beyond both, messages are dropped.
     name : str
         Server name in ``serverInfo``.
     """
 
     def __init__(self, host="127.0.0.1", port=8765, http_port=None, *, queue_capacity=1024,
-                 history_depth=100, name="pneumo-twin"):
+                 history_depth=100, send_buffer=DEFAULT_SEND_BUFFER, name="pneumo-twin"):
         if int(queue_capacity) < 1:
             raise ValueError(f"queue_capacity = {queue_capacity}: must be >= 1 [messages]")
         self.host = host
@@ -149,6 +155,7 @@ class HmiServer:
         self.http_port = None if http_port is None else int(http_port)
         self.queue_capacity = int(queue_capacity)
         self.history_depth = int(history_depth)
+        self.send_buffer = int(send_buffer)
         self.name = name
         self.on_subscriptions_changed = None
         self._loop = None
@@ -358,6 +365,9 @@ class HmiServer:
     # -- loop thread ------------------------------------------------------------------------
 
     def _connected(self, connection):
+        sock = connection.transport.get_extra_info("socket")
+        if self.send_buffer > 0 and sock is not None:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.send_buffer)
         client = _Client(self._next_client, connection, self.queue_capacity)
         self._next_client += 1
         client.writer = asyncio.ensure_future(self._write(client))

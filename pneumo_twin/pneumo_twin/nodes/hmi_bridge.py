@@ -50,6 +50,8 @@ PARAMS = (
                                 "this host only"),
     Param("queue_depth", 1024, "outgoing queue of each client [messages]; when full, its "
                                "oldest message is dropped (counted)", integers=(1, 1_000_000)),
+    Param("send_buffer", 131072, "kernel send buffer of each client socket [B] (SO_SNDBUF); "
+                                 "0: the system's autotuned one", integers=(0, 1 << 26)),
     Param("history_depth", 100, "messages kept per transient-local topic for new clients "
                                 "[messages]", integers=(1, 100_000)),
     Param("discovery_period", 1.0, "period of the graph look-up for new and gone topics [s]",
@@ -77,7 +79,8 @@ class HmiBridge(Node):
         self.server = HmiServer(values["address"], values["port"],
                                 None if http_port < 0 else http_port,
                                 queue_capacity=values["queue_depth"],
-                                history_depth=values["history_depth"])
+                                history_depth=values["history_depth"],
+                                send_buffer=values["send_buffer"])
         try:
             self.port, self.http_port = self.server.start()
         except OSError as error:
