@@ -53,9 +53,11 @@
     return section;
   }
 
-  function row(table, label, cls, unit) {
+  function row(table, labelHtml, cls, unit) {
     var tr = el("tr");
-    tr.appendChild(el("td", {}, label));
+    var label = el("td");
+    label.innerHTML = labelHtml;            // a fixed label of this file, with <sub>
+    tr.appendChild(label);
     tr.appendChild(el("td", { "class": "num " + cls }, "\u2013"));
     tr.appendChild(el("td", { "class": "u" }, unit));
     table.appendChild(tr);
@@ -70,8 +72,8 @@
     title.appendChild(el("span", { "class": "cycle" }, "no cycle yet"));
     card.appendChild(title);
     var table = el("table");
-    row(table, "E\u2009c per cycle", "ec", "J");
-    row(table, "E\u2009r = E\u2009c / E\u2009ss", "er", "");
+    row(table, "E<sub>c</sub> per cycle", "ec", "J");
+    row(table, "E<sub>r</sub> = E<sub>c</sub> / E<sub>ss</sub>", "er", "");
     row(table, "air mass per cycle", "mass", "g");
     row(table, "power", "power", "W");
     card.appendChild(table);
@@ -82,20 +84,24 @@
     svg.setAttribute("viewBox", "0 0 280 44");
     svg.appendChild(document.createElementNS("http://www.w3.org/2000/svg", "polyline"));
     card.appendChild(svg);
-    card.appendChild(el("div", { "class": "spark-label" }, "E\u2009c per cycle, last " +
-      SPARK_CYCLES + " cycles"));
+    card.appendChild(el("div", { "class": "spark-label" }, "no cycle yet"));
     machineSection(machine).querySelector(".units").appendChild(card);
     return card;
   }
 
   function drawSpark(card, cycles) {
-    var values = cycles.slice(-SPARK_CYCLES).map(function (c) { return c.energy; });
+    var shown = cycles.slice(-SPARK_CYCLES);
+    var values = shown.map(function (c) { return c.energy; });
     var line = card.querySelector(".spark polyline");
-    if (values.length < 2) { line.setAttribute("points", ""); return; }
     var lo = Math.min.apply(null, values), hi = Math.max.apply(null, values);
+    card.querySelector(".spark-label").textContent = "E_c per cycle, cycles " +
+      shown[0].index + "\u2013" + shown[shown.length - 1].index + ": " + fmt(lo, 1) +
+      " to " + fmt(hi, 1) + " J";
+    if (values.length < 2) { line.setAttribute("points", ""); return; }
     var span = hi - lo || Math.abs(hi) * 0.01 || 1;
+    var step = 272 / Math.max(values.length - 1, 1);
     var points = values.map(function (v, i) {
-      var x = 4 + i * (272 / (SPARK_CYCLES - 1));
+      var x = 4 + i * step;
       var y = 40 - 36 * (v - lo) / span;
       return x.toFixed(1) + "," + y.toFixed(1);
     });
