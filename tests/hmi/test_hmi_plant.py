@@ -97,6 +97,7 @@ def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
         live_plant.wait(lambda: probe.get_subscription_count() > 0, 10,
                         "the bridge's subscription to the probe")
         clock = live_plant.dds_node.get_clock()
+        cpu_before, wall_before = live_plant.runner.child_cpu_seconds(), time.monotonic()
         end = time.monotonic() + seconds
         next_publication = time.monotonic()
         while time.monotonic() < end:
@@ -105,6 +106,9 @@ def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
             probe.publish(msg)
             next_publication += 0.01
             time.sleep(max(0.0, next_publication - time.monotonic()))
+        cpu = {name: used - cpu_before.get(name, 0.0)
+               for name, used in live_plant.runner.child_cpu_seconds().items()}
+        wall = time.monotonic() - wall_before
         out, _ = client.communicate(timeout=30)
     finally:
         if client.poll() is None:
@@ -118,7 +122,8 @@ def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
     p99 = percentile(latencies, 99)
     print(f"probe latency over {len(latencies)} messages ({sum(counts.values())} messages on "
           f"{len(counts)} topics received): p50 {percentile(latencies, 50) * 1e3:.2f} ms, "
-          f"p99 {p99 * 1e3:.2f} ms, max {max(latencies) * 1e3:.2f} ms")
+          f"p99 {p99 * 1e3:.2f} ms, max {max(latencies) * 1e3:.2f} ms; bridge CPU "
+          f"{100 * sum(cpu.values()) / wall:.1f} % of a core")
     assert p99 < LATENCY_P99_LIMIT
 
 
