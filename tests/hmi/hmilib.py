@@ -119,7 +119,7 @@ class FoxgloveClient:
         return messages
 
 
-def _frame(text):
+def client_frame(text):
     """A masked text frame (client to server)."""
     data = text.encode()
     mask = os.urandom(4)
@@ -162,7 +162,7 @@ class StalledClient:
         self.channels = channels
         wanted = sorted(channels) if topics is None else list(topics)
         subs = [{"id": i + 1, "channelId": channels[t]} for i, t in enumerate(wanted)]
-        self.sock.sendall(_frame(json.dumps({"op": "subscribe", "subscriptions": subs})))
+        self.sock.sendall(client_frame(json.dumps({"op": "subscribe", "subscriptions": subs})))
         self.topics = wanted
 
     def _read_until(self, marker):

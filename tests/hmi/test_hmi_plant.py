@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 from bagtools import leaf_values, same
-from hmilib import FoxgloveClient, StalledClient, percentile, rosbags_decoder
+from hmilib import (FoxgloveClient, StalledClient, client_frame, percentile,
+                    rosbags_decoder)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
 
@@ -41,6 +42,25 @@ def test_every_twin_topic_is_advertised_as_foxglove_bridge_does(live_plant):
         assert channel["schemaName"] == type_name
         assert channel["schemaEncoding"] == "ros2msg"
         assert channel["schema"] == full_definition(type_name)   # the recorder's schema text
+
+
+def test_a_topic_appearing_later_is_advertised_and_withdrawn_when_gone(live_plant):
+    from pneumo_msgs.msg import CycleReport
+    from pneumo_twin.nodes import interface
+
+    topic = "/hmi_test_machine/late_unit/cycle_report"     # a unit started after the bridge
+    with FoxgloveClient(live_plant.port) as client:
+        client.wait_for_topics([live_plant.report_topic])
+        assert topic not in client.by_topic()
+        publisher = live_plant.dds_node.create_publisher(CycleReport, topic,
+                                                         interface.REPORT_QOS)
+        channel = client.wait_for_topics([topic], timeout=10)[topic]
+        assert channel["schemaName"] == "pneumo_msgs/msg/CycleReport"
+        live_plant.dds_node.destroy_publisher(publisher)
+        deadline = time.monotonic() + 10
+        while channel["id"] not in client.unadvertised:
+            assert time.monotonic() < deadline, f"{topic} still advertised 10 s after it went"
+            client.receive(0.2)
 
 
 def test_decoded_messages_equal_the_ones_published_on_dds(live_plant):
@@ -153,8 +173,6 @@ def test_a_client_that_never_reads_does_not_slow_the_twin(live_plant):
     phases where a client that never reads subscribes to every channel; the actuators' lag p99
     of both kinds of phase, under the same background load, agree within 1 ms; the bridge drops
     that client's messages and counts them on /diagnostics (WARN while dropping)."""
-    from hmilib import _frame
-
     stalled = StalledClient(live_plant.port)      # every channel
     try:
         # fill the socket buffers to it: its writer is blocked and its queue drops
@@ -163,13 +181,13 @@ def test_a_client_that_never_reads_does_not_slow_the_twin(live_plant):
         unsubscribe = json.dumps({"op": "unsubscribe", "subscriptionIds": ids})
         subscribe = json.dumps({"op": "subscribe", "subscriptions": [
             {"id": i, "channelId": stalled.channels[t]} for i, t in zip(ids, stalled.topics)]})
-        stalled.sock.sendall(_frame(unsubscribe))
+        stalled.sock.sendall(client_frame(unsubscribe))
         time.sleep(1.5)                     # a diagnostics period: the count settles
         marks, dropped = [], []
         for phase in range(PHASES):
             with_client = phase % 2 == 1
             if phase:
-                stalled.sock.sendall(_frame(subscribe if with_client else unsubscribe))
+                stalled.sock.sendall(client_frame(subscribe if with_client else unsubscribe))
                 time.sleep(0.3)             # the bridge (un)subscribes on DDS
             before = _dropped(live_plant)
             marks.append({k: n.stats["ticks"] for k, n in live_plant.actuators.items()})
