@@ -244,11 +244,24 @@ def test_stop_ends_the_thread_and_closes_both_ports():
             urllib.request.urlopen(f"http://127.0.0.1:{p}/", timeout=2)
 
 
-def test_a_port_in_use_is_refused_with_an_os_error(server):
-    other = HmiServer("127.0.0.1", server.port, None)
-    with pytest.raises(OSError):
+@pytest.mark.parametrize("which", ["websocket", "http"])
+def test_a_port_in_use_is_refused_with_an_os_error_and_nothing_left_open(which):
+    import socket
+
+    taken = socket.socket()
+    taken.bind(("127.0.0.1", 0))
+    taken.listen()
+    port = taken.getsockname()[1]
+    before = (thread_names()[0], socket_count())
+    other = HmiServer("127.0.0.1", port if which == "websocket" else 0,
+                      port if which == "http" else 0)
+    with pytest.raises(OSError, match="address already in use"):
         other.start()
     other.stop()
+    taken.close()
+    # the same threads; the sockets of before less the one this test took
+    wait_until(lambda: thread_names()[0] == before[0] and socket_count() == before[1] - 1, 5,
+               "the failed server's thread and sockets to go")
 
 
 # --- the dashboard's HTTP server ------------------------------------------------------------

@@ -251,7 +251,10 @@ class HmiServer:
             await self._http.close()
         if self._server is not None and hasattr(self._server, "_task"):
             self._server.close()
-            await self._server.wait_closed()
+            try:
+                await self._server.wait_closed()
+            except OSError:      # it never listened (the error went to start())
+                pass
 
     def stop(self):
         """Close every connection and both sockets, end the thread (idempotent)."""

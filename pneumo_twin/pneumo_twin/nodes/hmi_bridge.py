@@ -84,8 +84,8 @@ class HmiBridge(Node):
         try:
             self.port, self.http_port = self.server.start()
         except OSError as error:
-            raise NodeStartError(f"cannot serve on {values['address']}:{values['port']} / "
-                                 f"{http_port}: {error}") from None
+            raise NodeStartError(f"cannot serve on {values['address']} (port {values['port']}, "
+                                 f"http_port {http_port}): {error}") from None
         self.subscriptions_by_topic = {}   # topic -> rclpy subscription (raw)
         self.forwarded = {}                # topic -> messages received and handed on
         self.refused = {}                  # topic -> reason
