@@ -147,6 +147,41 @@ def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
     assert p99 < LATENCY_P99_LIMIT
 
 
+def _process_counts(pid):
+    """(OS threads, open file descriptors, sockets) of process ``pid``."""
+    fds = os.listdir(f"/proc/{pid}/fd")
+    sockets = 0
+    for fd in fds:
+        try:
+            sockets += os.readlink(f"/proc/{pid}/fd/{fd}").startswith("socket:")
+        except OSError:
+            pass
+    return len(os.listdir(f"/proc/{pid}/task")), len(fds), sockets
+
+
+def test_twenty_reconnections_leave_the_bridge_process_as_it_was(live_plant):
+    """Each cycle subscribes to a 100 Hz state topic (the bridge creates and destroys its DDS
+    subscription), takes a message and disconnects."""
+    pid = next(child.pid for spec, child in live_plant.runner.children if spec.kind == "hmi")
+    topic = f"/{live_plant.units[0][0]}/{live_plant.units[0][1]}/state"
+
+    def cycle():
+        with FoxgloveClient(live_plant.port) as client:
+            client.wait_for_topics([topic])
+            client.subscribe([topic])
+            client.collect(lambda m: m, 10, f"a message on {topic}")
+
+    cycle()
+    time.sleep(1.0)                       # the first one's unsubscription reaches DDS
+    before = _process_counts(pid)
+    for _ in range(20):
+        cycle()
+    deadline = time.monotonic() + 10
+    while _process_counts(pid) != before and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _process_counts(pid) == before, (before, _process_counts(pid))
+
+
 def _lag_slices(plant, marks):
     """Per phase, the lags [s] of every actuator tick in it (from the nodes' own records)."""
     phases = [[] for _ in range(len(marks) - 1)]
