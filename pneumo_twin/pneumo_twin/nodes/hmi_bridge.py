@@ -11,8 +11,11 @@ dashboard's HTTP server, on a thread of their own):
   subscribes to it, except topics whose publishers are transient local (cycle reports, energy):
   those are subscribed as soon as advertised, and a new client gets their last
   ``history_depth`` messages first, as a late-joining DDS subscriber would;
-- the received bytes go to the subscribed clients' bounded queues (``queue_depth``): a client
-  that reads too slowly loses its oldest messages, counted, and never delays the twin;
+- the subscriptions belong to a second, never-spun node (``<name>_tap``), as the recorder's: a
+  timer takes everything they hold every ``drain_period`` and hands the bytes to the subscribed
+  clients' bounded queues (``queue_depth``), so a burst costs one executor wake, not one per
+  message; a client that reads too slowly loses its oldest messages, counted, and never delays
+  the twin;
 - ``/diagnostics`` at ~1 Hz: clients, advertised and forwarded topics, messages forwarded and
   dropped (per client and in all); WARN while messages are being dropped.
 
@@ -54,6 +57,8 @@ PARAMS = (
                                  "0: the system's autotuned one", integers=(0, 1 << 26)),
     Param("history_depth", 100, "messages kept per transient-local topic for new clients "
                                 "[messages]", integers=(1, 100_000)),
+    Param("drain_period", 0.01, "period at which received messages are taken from DDS and "
+                                "queued for the clients [s]", floats=(0.001, 0.1)),
     Param("discovery_period", 1.0, "period of the graph look-up for new and gone topics [s]",
           floats=(0.05, 60.0)),
     Param("include_regex", "", "also serve topics whose name matches this Python regex "
@@ -86,7 +91,11 @@ class HmiBridge(Node):
         except OSError as error:
             raise NodeStartError(f"cannot serve on {values['address']} (port {values['port']}, "
                                  f"http_port {http_port}): {error}") from None
-        self.subscriptions_by_topic = {}   # topic -> rclpy subscription (raw)
+        # The subscriptions live on a tap node that no executor spins (see the docstring).
+        self._tap = Node(f"{self.get_name()}_tap", context=self.context,
+                         namespace=self.get_namespace(), use_global_arguments=False,
+                         start_parameter_services=False, enable_rosout=False)
+        self.subscriptions_by_topic = {}   # topic -> rclpy subscription (raw, on the tap)
         self.forwarded = {}                # topic -> messages received and handed on
         self.refused = {}                  # topic -> reason
         self._qos = {}                     # topic -> QoSProfile of its subscription
@@ -101,6 +110,7 @@ class HmiBridge(Node):
         self.add_on_set_parameters_callback(range_check_callback(PARAMS))
         self.add_post_set_parameters_callback(self.on_parameters_set)
         self.discovery_timer = self.create_timer(values["discovery_period"], self.discover)
+        self.drain_timer = self.create_timer(values["drain_period"], self.drain)
         dashboard = f", dashboard on http://{values['address']}:{self.http_port}/" \
             if self.http_port is not None else ""
         self.get_logger().info(f"serving on ws://{values['address']}:{self.port}{dashboard}")
@@ -172,23 +182,39 @@ class HmiBridge(Node):
         """Hold a DDS subscription for exactly the topics the server needs (timer callbacks)."""
         wanted = self.server.subscribed_topics() & set(self.server.advertised())
         for name in set(self.subscriptions_by_topic) - wanted:
-            self.destroy_subscription(self.subscriptions_by_topic.pop(name))
+            self.drain_topic(name)
+            self._tap.destroy_subscription(self.subscriptions_by_topic.pop(name))
         for name in sorted(wanted - set(self.subscriptions_by_topic)):
             spec = self.server.advertised()[name]
             msg_type = import_message_type(spec.type_name)
-            self.subscriptions_by_topic[name] = self.create_subscription(
-                msg_type, name, self._forwarder(name), self._qos[name], raw=True)
+            self.forwarded.setdefault(name, 0)
+            self.subscriptions_by_topic[name] = self._tap.create_subscription(
+                msg_type, name, _never_called, self._qos[name], raw=True)
 
-    def _forwarder(self, topic):
+    def drain(self):
+        """Queue every message DDS holds for the subscriptions (timer callback).
+
+        Returns
+        -------
+        int
+            Messages taken.
+        """
+        return sum(self.drain_topic(name) for name in list(self.subscriptions_by_topic))
+
+    def drain_topic(self, name):
+        subscription = self.subscriptions_by_topic[name]
         publish = self.server.publish
-        now = time.time_ns
-        forwarded = self.forwarded
-        forwarded.setdefault(topic, 0)
-
-        def on_message(data):
-            publish(topic, data, now())
-            forwarded[topic] += 1
-        return on_message
+        taken = 0
+        handle = subscription.handle
+        with handle:
+            while True:
+                result = handle.take_message(subscription.msg_type, True)
+                if result is None:
+                    break
+                publish(name, result[0], time.time_ns())
+                taken += 1
+        self.forwarded[name] += taken
+        return taken
 
     # -- diagnostics ---------------------------------------------------------------------------
 
@@ -220,11 +246,16 @@ class HmiBridge(Node):
 
     def destroy_node(self):
         self.server.stop()
+        self._tap.destroy_node()
         return super().destroy_node()
 
     def finish(self, timeout=1.0):
         """Publish the last diagnostics (wait up to ``timeout`` [s] for their delivery)."""
         self.diagnostics.flush(timeout)
+
+
+def _never_called(_):
+    """Callback of the tap's subscriptions (the tap is never spun: :meth:`HmiBridge.drain`)."""
 
 
 def main(argv=None):
