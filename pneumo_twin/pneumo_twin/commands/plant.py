@@ -73,7 +73,6 @@ RECORDER_START_TIMEOUT = 30.0  # [s] for the recorder process to build its node 
 RECORDER_STOP_TIMEOUT = 15.0   # [s] for it to close the bag after SIGINT, then SIGKILL
 RECORDER_DISCOVERY_PERIOD = 0.1  # [s] its graph polling period
 OWN_PROCESS_KINDS = ("hmi",)     # nodes in a process of their own in both modes
-HMI_NICE = 10       # CPU priority of the hmi_bridge: HMIs get what the twin leaves
 
 
 @dataclass
@@ -559,7 +558,7 @@ class PlantRunner:
             for name, value in spec.params.items():
                 args += ["-p", f"{name}:={_ros_value(value)}"]
             log = open(self.log_dir / f"{spec.name}.log", "w")
-            nice = {"actuator": REALTIME_NICE, "hmi": HMI_NICE}.get(spec.kind, 0)
+            nice = REALTIME_NICE if spec.kind == "actuator" else 0
             env = dict(os.environ, PYTHONUNBUFFERED="1")
             if self.recording is not None:   # each node waits for it before publishing
                 env[RECORDER_ENV] = self.recording.node_name
