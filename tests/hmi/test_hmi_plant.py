@@ -25,9 +25,9 @@ LATENCY_P99_LIMIT = 0.050   # [s] publish -> client, at the default plant
 LAG_P99_TOLERANCE = 1e-3    # [s] actuator lag p99 with a stalled client vs without
 PHASE_S = 2.0               # [s] each phase of the side-by-side comparison
 PHASES = 8                  # alternating: without, with the stalled client, without, ...
-JUDGED_LAG_P99 = 2e-3       # [s] the twin's lag p99 up to which the comparison is judged: on a
-                            # machine without foreign load it is 0.7-1.7 ms; beyond, foreign
-                            # load dominates and any process's CPU use shows in the lag
+JUDGED_LAG_P99 = 5e-3       # [s] the twin's lag p99 up to which the comparison is judged: its
+                            # actuators' own overrun limit (lag_limit); beyond, the twin is not
+                            # in real time even alone, and foreign load decides the lag
 
 
 def test_every_twin_topic_is_advertised_as_foxglove_bridge_does(live_plant):
@@ -106,7 +106,9 @@ def test_decoded_messages_equal_the_ones_published_on_dds(live_plant):
 
 def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
     """A probe topic published at 100 Hz, stamped at publication, received by a client process
-    that subscribes to every channel (the bridge carries the whole plant's traffic)."""
+    that subscribes to every channel (the bridge carries the whole plant's traffic). Judged
+    unless the machine stalled the twin itself by half the budget in the same window (foreign
+    load stopping every process of normal priority): then the test says so."""
     from pneumo_msgs.msg import ActuatorState
 
     seconds = 5.0
@@ -120,6 +122,7 @@ def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
                         "the bridge's subscription to the probe")
         clock = live_plant.dds_node.get_clock()
         cpu_before, wall_before = live_plant.runner.child_cpu_seconds(), time.monotonic()
+        marks = [{k: n.stats["ticks"] for k, n in live_plant.actuators.items()}]
         end = time.monotonic() + seconds
         next_publication = time.monotonic()
         while time.monotonic() < end:
@@ -128,6 +131,8 @@ def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
             probe.publish(msg)
             next_publication += 0.01
             time.sleep(max(0.0, next_publication - time.monotonic()))
+        marks.append({k: n.stats["ticks"] for k, n in live_plant.actuators.items()})
+        twin_lags = _lag_slices(live_plant, marks)[0]
         cpu = {name: used - cpu_before.get(name, 0.0)
                for name, used in live_plant.runner.child_cpu_seconds().items()}
         wall = time.monotonic() - wall_before
@@ -145,7 +150,12 @@ def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
     print(f"probe latency over {len(latencies)} messages ({sum(counts.values())} messages on "
           f"{len(counts)} topics received): p50 {percentile(latencies, 50) * 1e3:.2f} ms, "
           f"p99 {p99 * 1e3:.2f} ms, max {max(latencies) * 1e3:.2f} ms; bridge CPU "
-          f"{100 * sum(cpu.values()) / wall:.1f} % of a core")
+          f"{100 * sum(cpu.values()) / wall:.1f} % of a core; the twin's largest lag meanwhile "
+          f"{max(twin_lags) * 1e3:.1f} ms")
+    if p99 >= LATENCY_P99_LIMIT and max(twin_lags) >= LATENCY_P99_LIMIT / 2:
+        pytest.skip(f"this machine is too loaded to judge: it stalled the twin itself by "
+                    f"{max(twin_lags) * 1e3:.0f} ms in the same window (load average "
+                    f"{os.getloadavg()[0]:.1f}); the probe's p99 was {p99 * 1e3:.0f} ms")
     assert p99 < LATENCY_P99_LIMIT
 
 
@@ -218,14 +228,23 @@ def test_a_client_that_never_reads_does_not_slow_the_twin(live_plant):
         unsubscribe = json.dumps({"op": "unsubscribe", "subscriptionIds": ids})
         subscribe = json.dumps({"op": "subscribe", "subscriptions": [
             {"id": i, "channelId": stalled.channels[t]} for i, t in zip(ids, stalled.topics)]})
-        stalled.sock.sendall(client_frame(unsubscribe))
-        time.sleep(1.5)                     # a diagnostics period: the count settles
+        def forwarding():
+            status = live_plant.bridge_status()
+            return status is not None and "/state" in status[2]["subscribed_topics"]
+
+        def dropping():
+            start = _dropped(live_plant)
+            live_plant.wait(lambda: _dropped(live_plant) > start, 15, "drops on /diagnostics")
+
         marks, dropped = [], []
         for phase in range(PHASES):
             with_client = phase % 2 == 1
-            if phase:
-                stalled.sock.sendall(client_frame(subscribe if with_client else unsubscribe))
-                time.sleep(0.3)             # the bridge (un)subscribes on DDS
+            stalled.sock.sendall(client_frame(subscribe if with_client else unsubscribe))
+            # each phase starts once the bridge is in its state (as /diagnostics tells)
+            if with_client:
+                dropping()
+            else:
+                live_plant.wait(lambda: not forwarding(), 15, "the DDS subscriptions to go")
             before = _dropped(live_plant)
             marks.append({k: n.stats["ticks"] for k, n in live_plant.actuators.items()})
             time.sleep(PHASE_S)
@@ -249,6 +268,6 @@ def test_a_client_that_never_reads_does_not_slow_the_twin(live_plant):
     if p99_without > JUDGED_LAG_P99:
         pytest.skip(f"this machine is too loaded to judge: the actuators' lag p99 is "
                     f"{p99_without * 1e3:.1f} ms without the client, over the "
-                    f"{JUDGED_LAG_P99 * 1e3:g} ms of a machine without foreign load (load "
+                    f"{JUDGED_LAG_P99 * 1e3:g} ms the actuators allow themselves (load "
                     f"average {os.getloadavg()[0]:.1f}); the drops were checked")
     assert p99_with - p99_without < LAG_P99_TOLERANCE
