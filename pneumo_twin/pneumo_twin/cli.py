@@ -19,12 +19,12 @@ import importlib
 import os
 import signal
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence, Union
 
 from pneumo_twin import __version__
 
-Target = Union[str, Callable]
+Target = str | Callable
 
 
 @dataclass(frozen=True)
@@ -62,10 +62,14 @@ SUBCOMMANDS: list[Subcommand] = [
     command("plant", "start a whole plant twin over ROS 2 (one process, or one per node)"),
     command("assess", "electrical energy per cycle of every actuation unit (offline model)"),
     command("sweep", "the paper's case studies: 81 periodic work cycles, tables and figures"),
+    command("advise", "energy-saving advice per actuation unit: measures ranked in kWh, money "
+                      "and CO2 a year, by simulated cycles"),
     command("extended", "the paper's extended model (Section 4.2) against DTVA: E_c, E_ss, "
                         "overestimation, grid study"),
     command("pspec", "compressor specific power P_spec(p) from a tank-filling record"),
     command("measure", "air mass and energy per cycle from a measured flow record"),
+    command("validate", "a unit's model against a measured record (paper Table 1 errors)"),
+    command("calibrate", "fit a unit's unknown parameters to a measured record"),
     command("bag", "check, repair and assess recorded bags (info, recover, report)"),
     command("replay", "publish a recorded bag with its original timing"),
     command("bench", "speed benchmarks (model, supply, ...)"),

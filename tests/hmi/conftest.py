@@ -31,14 +31,14 @@ class LivePlant:
     the test's own subscriptions received, by topic), spun by a thread until :meth:`stop`."""
 
     def __init__(self, tmp_path):
-        from pneumo_twin.commands.plant import PlantRunner
+        from pneumo_twin.plant.runner import PlantRunner
         from pneumo_twin.config import default_config_path, load_plant
 
         path = default_config_path()
         self.plant = load_plant(path)
         self.units = [(m.name, u.name) for m, u in self.plant.units()]
         self.runner = PlantRunner(self.plant, str(path), processes=False, print_table=False,
-                                  log_dir=tmp_path, hmi_port=0,
+                                  log_dir=tmp_path, hmi_port=0, layout="nodes",
                                   settings=[("hmi", "http_port", 0),
                                             ("hmi", "address", "127.0.0.1"),
                                             ("hmi", "discovery_period", 0.2)])
@@ -57,9 +57,8 @@ class LivePlant:
 
         self.runner.start()
         self.bridge_log = self.runner.log_dir / "plant_hmi_bridge.log"
-        self.actuators = {(spec.machine, spec.unit): node
-                          for spec, node in zip(self.runner.specs, self.runner.nodes)
-                          if spec.kind == "actuator"}
+        self.actuators = {(spec.machine, spec.unit): built[0]
+                          for spec, built in self.runner.nodes if spec.kind == "actuator"}
         node = rclpy.create_node("hmi_test_dds", context=self.runner.context)
         machine, unit = self.units[0]
         self.report_topic = interface.cycle_report_topic(machine, unit)

@@ -53,7 +53,7 @@ def test_every_panel_is_in_the_mosaic_once(layout):
 
 
 def test_every_plotted_path_is_a_numeric_field_of_a_twin_topic(layout):
-    from pneumo_twin.commands.plant import twin_topics
+    from pneumo_twin.plant.recording import twin_topics
     from pneumo_twin.config import default_config_path, load_plant
 
     plant = load_plant(default_config_path())

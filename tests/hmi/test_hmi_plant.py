@@ -32,10 +32,10 @@ JUDGED_LAG_P99 = 5e-3       # [s] the twin's lag p99 up to which the comparison 
 
 def test_every_twin_topic_is_advertised_as_foxglove_bridge_does(live_plant):
     from pneumo_twin.bag.msgdef import full_definition, normalize_type
-    from pneumo_twin.commands.plant import twin_topics
+    from pneumo_twin.plant.recording import twin_topics
 
     expected = {name: normalize_type(f"{t.__module__.split('.')[0]}/{t.__name__}")
-                for name, t, _ in twin_topics(live_plant.plant)}
+                for name, t, _ in twin_topics(live_plant.plant, layout="nodes")}
     with FoxgloveClient(live_plant.port) as client:
         channels = client.wait_for_topics(sorted(expected), timeout=20)
     for topic, type_name in expected.items():

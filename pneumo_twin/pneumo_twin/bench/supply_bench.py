@@ -83,10 +83,13 @@ class NumpyNetwork:
     """
 
     def __init__(self, network):
-        from pneumo_twin.physics import pipe_line as pl
+        from types import SimpleNamespace
+
+        from pneumo_twin.physics.pipe_line import _boundary, _layout, _maccormack
 
         network.build()
-        self.pl = pl
+        self.pl = SimpleNamespace(**vars(_layout), _end_flux=_boundary._end_flux,
+                                  _update_volume=_maccormack._update_volume)
         self.dt = network.time_step
         self.pf, self.pi = network._pf.copy(), network._pi.copy()
         self.cells, self.ef, self.ei = network._cells.copy(), network._ef.copy(), network._ei.copy()
@@ -271,10 +274,10 @@ def run(format="table", simulated_seconds=0.5, baseline_steps=400, repeats=5, fi
     done = 1
     for _ in range(repeats):
         draws = _draws(steps, dt, done)
-        kernel_s = min(kernel_s, _time(lambda: net.advance(steps, draws)))
+        kernel_s = min(kernel_s, _time(lambda d=draws: net.advance(steps, d)))
         done += steps
         base_draws = _draws(baseline_steps, dt)
-        baseline_s = min(baseline_s, _time(lambda: baseline.advance(base_draws)))
+        baseline_s = min(baseline_s, _time(lambda d=base_draws: baseline.advance(d)))
     cells = net.cell_count
     rtf = steps * dt / kernel_s
     base_rtf = baseline_steps * dt / baseline_s

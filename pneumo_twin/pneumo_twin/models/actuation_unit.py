@@ -45,12 +45,9 @@ from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models import unit_kernel as kernel
 from pneumo_twin.models.parameters import ActuationUnit, Ambient
 from pneumo_twin.physics import chamber as chamber_physics
-from pneumo_twin.physics.components import directional_valve_way_flow, throttle_valve_flow
-from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
-from pneumo_twin.physics.piston import (FORCE_WINDOW_RAMP, STICTION_VELOCITY,
-                                        force_window_weight, friction_force, gravity_force,
-                                        pneumatic_force)
+from pneumo_twin.physics.piston import FORCE_WINDOW_RAMP, STICTION_VELOCITY, gravity_force
 from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP, check_valve_way
+from pneumo_twin.validation import require_positive, require_range
 
 __all__ = ["ActuationUnitModel", "BlockResult", "AirTotals", "Event", "ValveController",
            "SAMPLE_COLUMNS", "STATE_NAMES", "EVENT_KINDS"]
@@ -142,7 +139,7 @@ class AirTotals:
     stored_mass_pipe_beta: float
 
     @classmethod
-    def from_state(cls, time, state):
+    def from_state(cls, time: float, state: np.ndarray) -> AirTotals:
         """Totals from the 22-slot integrator state at ``time`` [s]."""
         quadratures = [float(value) for value in state[kernel.N_CORE:kernel.N_STATE]]
         return cls(float(time), *quadratures,
@@ -152,22 +149,22 @@ class AirTotals:
                    float(state[kernel.S_MASS_PIPE_BETA]))
 
     @property
-    def supply_mass(self):
+    def supply_mass(self) -> float:
         """Mass drawn through the supply port, both sides [kg]."""
         return self.supply_mass_alpha + self.supply_mass_beta
 
     @property
-    def exhausted_mass(self):
+    def exhausted_mass(self) -> float:
         """Mass exhausted, both sides [kg]."""
         return self.exhausted_mass_alpha + self.exhausted_mass_beta
 
     @property
-    def stored_mass(self):
+    def stored_mass(self) -> float:
         """Mass in the two chambers and the two pipes [kg]."""
         return (self.stored_mass_chamber_alpha + self.stored_mass_pipe_alpha
                 + self.stored_mass_chamber_beta + self.stored_mass_pipe_beta)
 
-    def since(self, earlier):
+    def since(self, earlier: AirTotals) -> AirTotals:
         """Changes from ``earlier`` to these totals, as an ``AirTotals`` of differences.
 
         ``time`` becomes the elapsed time [s]; ``stored_mass_*`` the change of stored mass.
@@ -232,7 +229,7 @@ class BlockResult:
     totals_end: AirTotals = field(repr=False)
     state: np.ndarray = field(repr=False)
 
-    def column(self, name):
+    def column(self, name: str) -> np.ndarray:
         """One sample column by its name in ``SAMPLE_COLUMNS`` (units there)."""
         return self.samples[:, SAMPLE_COLUMNS.index(name)]
 
@@ -242,12 +239,12 @@ class BlockResult:
         return self.samples[:, 0]
 
     @property
-    def change(self):
+    def change(self) -> AirTotals:
         """Totals accumulated during the block (``totals_end.since(totals_start)``)."""
         return self.totals_end.since(self.totals_start)
 
     @property
-    def supply_mass(self):
+    def supply_mass(self) -> float:
         """Mass drawn through the supply port during the block [kg]."""
         return self.change.supply_mass
 
@@ -313,15 +310,15 @@ class ActuationUnitModel:
                  force_window_ramp: float = FORCE_WINDOW_RAMP):
         self.unit = unit
         self.ambient = ambient if ambient is not None else Ambient()
-        _check_range("relative_tolerance", relative_tolerance, 0.0, 1e-2, "in (0, 0.01]")
-        _check_range("laminar_ratio_gap", laminar_ratio_gap, 0.0, 0.1, "in (0, 0.1]")
-        _check_range("stiction_velocity", stiction_velocity, 0.0, 1.0, "in (0, 1] m/s")
-        _check_range("max_step", max_step, 0.0, 1.0, "in (0, 1] s")
+        require_range("relative_tolerance", relative_tolerance, gt=0.0, le=1e-2, unit="-")
+        require_range("laminar_ratio_gap", laminar_ratio_gap, gt=0.0, le=0.1, unit="-")
+        require_range("stiction_velocity", stiction_velocity, gt=0.0, le=1.0, unit="m/s")
+        require_range("max_step", max_step, gt=0.0, le=1.0, unit="s")
         self.relative_tolerance = float(relative_tolerance)
         self.laminar_ratio_gap = float(laminar_ratio_gap)
         self.stiction_velocity = float(stiction_velocity)
         self.orifice_in_parallel = bool(orifice_in_parallel)
-        _check_range("force_window_ramp", force_window_ramp, 0.0, 0.1, "in (0, 0.1] m")
+        require_range("force_window_ramp", force_window_ramp, gt=0.0, le=0.1, unit="m")
         self.force_window_ramp = float(force_window_ramp)
         self.parameters = self._pack_parameters(max_step)
         self.windows = self._pack_windows()
@@ -409,11 +406,11 @@ class ActuationUnitModel:
         scales = np.empty(kernel.N_STATE)
         for slot, volume in zip((kernel.S_MASS_CHAMBER_ALPHA, kernel.S_MASS_PIPE_ALPHA,
                                  kernel.S_MASS_CHAMBER_BETA, kernel.S_MASS_PIPE_BETA), volumes):
-            scales[slot] = pressure * volume / (GAS_CONSTANT * temperature)
-            scales[slot + 1] = pressure * volume / (HEAT_CAPACITY_RATIO - 1.0)
+            scales[slot] = chamber_physics.stored_mass(pressure, volume, temperature)
+            scales[slot + 1] = chamber_physics.internal_energy(pressure, volume)
         scales[kernel.S_POSITION] = self.stroke
         scales[kernel.S_VELOCITY] = 1.0
-        total_mass = pressure * sum(volumes) / (GAS_CONSTANT * temperature)
+        total_mass = chamber_physics.stored_mass(pressure, sum(volumes), temperature)
         total_energy = pressure * sum(volumes)
         scales[kernel.Q_SUPPLY_ALPHA:kernel.Q_HEAT_ALPHA] = total_mass
         scales[kernel.Q_HEAT_ALPHA:kernel.N_STATE] = total_energy
@@ -422,7 +419,7 @@ class ActuationUnitModel:
     # -- state ----------------------------------------------------------------------------
 
     @property
-    def stroke(self):
+    def stroke(self) -> float:
         """Configured stroke s [m]."""
         return float(self.unit.stroke)
 
@@ -432,22 +429,22 @@ class ActuationUnitModel:
         return self._public_time
 
     @property
-    def state(self):
+    def state(self) -> np.ndarray:
         """y of Eq. 16 at ``time``: T [K], p absolute [Pa], x [m], v [m/s]."""
         return self._paper(self._state_at(self._public_time))
 
     @property
-    def totals(self):
+    def totals(self) -> AirTotals:
         """Cumulative ``AirTotals`` at ``time``."""
         return self._public_totals
 
     @property
-    def valve_command(self):
+    def valve_command(self) -> float:
         """The command u in force [-]."""
         return float(self._inputs[kernel.I_VALVE_COMMAND])
 
     @property
-    def contact(self):
+    def contact(self) -> int:
         """-1 resting on the rear end-stop, +1 on the forward one, 0 free [-]."""
         contact = kernel.interpolate_state(self._vectors, self._scalars, self._mode,
                                            self._mode_dense, self._public_time,
@@ -465,8 +462,9 @@ class ActuationUnitModel:
         kernel.paper_state(state, self.parameters, paper)
         return paper
 
-    def reset(self, *, time=0.0, valve_command=0.0, supply_pressure=7.1e5,
-              supply_temperature=None, state=None):
+    def reset(self, *, time: float = 0.0, valve_command: float = 0.0,
+              supply_pressure: float = 7.1e5, supply_temperature: float | None = None,
+              state: np.ndarray | None = None) -> None:
         """Put the unit at rest, or in a given state, and zero the totals.
 
         Parameters
@@ -486,8 +484,8 @@ class ActuationUnitModel:
         """
         supply_temperature = (self.ambient.temperature if supply_temperature is None
                               else supply_temperature)
-        _check_positive("supply_pressure", supply_pressure, "Pa")
-        _check_positive("supply_temperature", supply_temperature, "K")
+        require_positive("supply_pressure", supply_pressure, "Pa")
+        require_positive("supply_temperature", supply_temperature, "K")
         ambient_pressure, ambient_temperature = self.ambient.pressure, self.ambient.temperature
         forward = float(valve_command) > 0.0
         if state is None:
@@ -505,7 +503,7 @@ class ActuationUnitModel:
         if self.parameters[kernel.P_HEAT_MODE] == kernel.HEAT_ISOTHERMAL:
             paper[[0, 2, 6, 8]] = ambient_temperature
         for index in (0, 1, 2, 3, 6, 7, 8, 9):
-            _check_positive("state." + STATE_NAMES[index], paper[index], "K or Pa")
+            require_positive("state." + STATE_NAMES[index], paper[index], "K or Pa")
         contact = -1 if paper[4] <= 0.0 else (1 if paper[4] >= self.stroke else 0)
         if contact:
             paper[5] = 0.0
@@ -524,6 +522,7 @@ class ActuationUnitModel:
                       kernel.I_SUPPLY_TEMPERATURE]] = (float(valve_command), supply_pressure,
                                                        supply_temperature)
         self._scales_array = self._scales(supply_pressure)
+        self._side_pressures = (float(supply_pressure), float(supply_pressure))
         self._public_time = float(time)
         self._fresh = True
         self._sample_interval = 0.0
@@ -539,8 +538,11 @@ class ActuationUnitModel:
 
     # -- stepping -------------------------------------------------------------------------
 
-    def advance(self, duration, valve_command, supply_pressure, supply_temperature,
-                output_interval=None, external_force=0.0, supply_impedance=0.0):
+    def advance(self, duration: float, valve_command: float | ValveController,
+                supply_pressure: float, supply_temperature: float,
+                output_interval: float | None = None, external_force: float = 0.0,
+                supply_impedance: float = 0.0,
+                return_supply_pressure: float | None = None) -> BlockResult:
         """Advance the model by one block with the given inputs.
 
         Parameters
@@ -565,6 +567,12 @@ class ActuationUnitModel:
             Characteristic impedance Z = a / A of the supply line [Pa s/kg], >= 0. With Z > 0,
             ``supply_pressure`` is the line's wave pressure p_w and the valve inlet sees
             p_s = p_w - Z q (``physics.components.line_coupled_supply_flow``); 0: p_s held.
+        return_supply_pressure : float, optional
+            Supply pressure of the return side, absolute [Pa]: the valve inlet is at this
+            pressure while u <= 0 (side beta supplied) and at ``supply_pressure`` while u > 0,
+            as with a second, ideal regulator feeding the return stroke. Only the supplied
+            side sees the valve inlet, so this is a per-side supply pressure; it switches
+            exactly with the command. None: ``supply_pressure`` for both sides.
 
         Returns
         -------
@@ -580,8 +588,12 @@ class ActuationUnitModel:
         """
         if not (math.isfinite(duration) and duration >= 0.0):
             raise DomainError("duration", duration, ">= 0 s")
-        _check_positive("supply_pressure", supply_pressure, "Pa")
-        _check_positive("supply_temperature", supply_temperature, "K")
+        require_positive("supply_pressure", supply_pressure, "Pa")
+        require_positive("supply_temperature", supply_temperature, "K")
+        if return_supply_pressure is not None:
+            require_positive("return_supply_pressure", return_supply_pressure, "Pa")
+        side_pressures = (supply_pressure, supply_pressure if return_supply_pressure is None
+                          else float(return_supply_pressure))
         controller = None if _is_command_value(valve_command) else valve_command
         if controller is not None and not callable(getattr(controller, "command", None)):
             raise DomainError("valve_command", valve_command, "a number or a ValveController")
@@ -595,7 +607,7 @@ class ActuationUnitModel:
             raise DomainError("external_force", external_force, "a finite force in N")
         if not (math.isfinite(supply_impedance) and supply_impedance >= 0.0):
             raise DomainError("supply_impedance", supply_impedance, ">= 0 Pa s/kg")
-        supply_changed = (supply_pressure != inputs[kernel.I_SUPPLY_PRESSURE]
+        supply_changed = (side_pressures != self._side_pressures
                           or supply_temperature != inputs[kernel.I_SUPPLY_TEMPERATURE]
                           or external_force != inputs[kernel.I_EXTERNAL_FORCE]
                           or supply_impedance != inputs[kernel.I_SUPPLY_IMPEDANCE])
@@ -610,7 +622,8 @@ class ActuationUnitModel:
                     command = controller.command(start_time)
             self._scalars[kernel.C_STALE] = 1.0
             self._scalars[kernel.C_RESTART] = 1.0
-            inputs[kernel.I_SUPPLY_PRESSURE] = supply_pressure
+            self._side_pressures = side_pressures
+            inputs[kernel.I_SUPPLY_PRESSURE] = side_pressures[0 if command > 0.0 else 1]
             inputs[kernel.I_SUPPLY_TEMPERATURE] = supply_temperature
             inputs[kernel.I_EXTERNAL_FORCE] = external_force
             inputs[kernel.I_SUPPLY_IMPEDANCE] = supply_impedance
@@ -663,6 +676,7 @@ class ActuationUnitModel:
 
     def _switch(self, command):
         self._inputs[kernel.I_VALVE_COMMAND] = command
+        self._inputs[kernel.I_SUPPLY_PRESSURE] = self._side_pressures[0 if command > 0.0 else 1]
         self._scalars[kernel.C_STALE] = 1.0
         self._scalars[kernel.C_RESTART] = 1.0
         self._record_event("valve_switch")
@@ -692,121 +706,3 @@ class ActuationUnitModel:
             self._sample_interval = float(output_interval)
         rows = int(duration / output_interval) + 3
         return np.empty((rows, kernel.N_SAMPLE_COLUMNS))
-
-    # -- the paper's equations, for reference and tests -----------------------------------
-
-    def rhs(self, y, valve_command, supply_pressure, supply_temperature, contact=0):
-        """dy/dt of the paper's state (Eq. 17-24), evaluated with the physics functions.
-
-        Parameters
-        ----------
-        y : array_like
-            y of Eq. 16 (T [K], p absolute [Pa], x [m], v [m/s]).
-        valve_command : float
-            u [-].
-        supply_pressure : float
-            p_s, absolute [Pa].
-        supply_temperature : float
-            T_s [K].
-        contact : int
-            -1 or +1 for a piston resting on an end-stop (x and v frozen), 0 free.
-
-        Returns
-        -------
-        ndarray
-            dy/dt [K/s, Pa/s, m/s, m/s^2].
-
-        Notes
-        -----
-        Independent of the compiled (mass, internal energy) form that ``advance`` integrates;
-        the two agree through dT/dt = (dU/dt - c_v T dm/dt) / (c_v m) and
-        dp/dt = ((gamma - 1) dU/dt - p dV/dt) / V.
-        """
-        unit, ambient, parameters = self.unit, self.ambient, self.parameters
-        (temperature_ca, pressure_ca, temperature_pa, pressure_pa, position, velocity,
-         temperature_cb, pressure_cb, temperature_pb, pressure_pb) = map(float, y)
-        if contact:
-            velocity = 0.0
-        cylinder = unit.cylinder
-        volume_alpha, volume_beta = chamber_physics.chamber_volumes(
-            position, cylinder.area_alpha, cylinder.area_beta, cylinder.dead_volume_alpha,
-            cylinder.dead_volume_beta, cylinder.max_stroke)
-        rate_alpha, rate_beta = chamber_physics.chamber_volume_rates(
-            velocity, cylinder.area_alpha, cylinder.area_beta)
-        forward = valve_command > 0.0
-        heat_mode = unit.heat_exchange.mode
-        coefficient = unit.heat_exchange.heat_transfer_coefficient
-        gap = self.laminar_ratio_gap
-        result = np.zeros(10)
-        sides = (
-            (0, unit.throttle_alpha, unit.pipe_alpha, forward, temperature_ca, pressure_ca,
-             temperature_pa, pressure_pa, volume_alpha, rate_alpha),
-            (6, unit.throttle_beta, unit.pipe_beta, not forward, temperature_cb, pressure_cb,
-             temperature_pb, pressure_pb, volume_beta, rate_beta),
-        )
-        for (offset, throttle, pipe, supplied, temperature_c, pressure_c, temperature_p,
-             pressure_p, volume_c, rate_c) in sides:
-            check, orifice = throttle.check_valve, throttle.orifice
-            throttle_flow, throttle_temperature = throttle_valve_flow(
-                pressure_p, temperature_p, pressure_c, temperature_c,
-                (check.sonic_conductance, check.critical_pressure_ratio, check.subsonic_index,
-                 check.cracking_pressure),
-                (orifice.sonic_conductance, orifice.critical_pressure_ratio,
-                 orifice.subsonic_index), gap)
-            valve = unit.directional_valve
-            valve_flow, valve_temperature = directional_valve_way_flow(
-                supplied, supply_pressure, supply_temperature, pressure_p, temperature_p,
-                ambient.pressure, ambient.temperature, valve.sonic_conductance,
-                valve.critical_pressure_ratio, valve.subsonic_index, gap)
-            if heat_mode == "isothermal":
-                result[offset] = 0.0
-                result[offset + 1] = chamber_physics.isothermal_pressure_rate(
-                    pressure_c, volume_c, rate_c, temperature_c, throttle_flow)
-                result[offset + 2] = 0.0
-                result[offset + 3] = chamber_physics.isothermal_pressure_rate(
-                    pressure_p, pipe.volume, 0.0, temperature_p, valve_flow - throttle_flow)
-                continue
-            heat_chamber = heat_pipe = 0.0
-            if heat_mode == "convective":
-                heat_chamber = chamber_physics.convective_heat_rate(
-                    coefficient, chamber_physics.chamber_wall_area(volume_c, cylinder.bore),
-                    ambient.temperature, temperature_c)
-                heat_pipe = chamber_physics.convective_heat_rate(
-                    coefficient, chamber_physics.pipe_wall_area(pipe.length,
-                                                                pipe.inner_diameter),
-                    ambient.temperature, temperature_p)
-            result[offset] = chamber_physics.chamber_temperature_rate(
-                temperature_c, pressure_c, volume_c, rate_c, throttle_flow,
-                throttle_temperature, heat_chamber)
-            result[offset + 1] = chamber_physics.chamber_pressure_rate(
-                pressure_c, volume_c, rate_c, throttle_flow, throttle_temperature, heat_chamber)
-            result[offset + 2] = chamber_physics.pipe_temperature_rate(
-                temperature_p, pressure_p, pipe.volume, valve_flow, valve_temperature,
-                throttle_flow, throttle_temperature, heat_pipe)
-            result[offset + 3] = chamber_physics.pipe_pressure_rate(
-                pipe.volume, valve_flow, valve_temperature, throttle_flow,
-                throttle_temperature, heat_pipe)
-        if not contact:
-            external = float(parameters[kernel.P_GRAVITY_FORCE])
-            for force, start, end, phase in self.windows:
-                if phase == 0.0 or (phase == 1.0) == forward:
-                    external += force * force_window_weight(position, start, end, self.stroke,
-                                                            self.force_window_ramp)
-            drive = pneumatic_force(pressure_ca, pressure_cb, cylinder.area_alpha,
-                                    cylinder.area_beta, ambient.pressure) - external
-            friction = friction_force(velocity, unit.load.coulomb_friction,
-                                      unit.load.viscous_friction, self.stiction_velocity)
-            result[4] = velocity
-            result[5] = (drive - friction) / unit.load.moving_mass
-        return result
-
-
-def _check_positive(name, value, unit):
-    if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
-            and value > 0.0):
-        raise DomainError(name, value, f"> 0 {unit}")
-
-
-def _check_range(name, value, low_exclusive, high_inclusive, constraint):
-    if not (math.isfinite(value) and low_exclusive < value <= high_inclusive):
-        raise DomainError(name, value, constraint)

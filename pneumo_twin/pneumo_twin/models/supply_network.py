@@ -10,6 +10,12 @@ Offers:
 - ``build_supply``: the one of the two a ``Machine`` asks for (``machine.supply_model``).
 - ``SupplyBlock``: what ``advance`` returns (valve-inlet pressure and temperature sampled over
   the block, cumulative masses for conservation checks).
+- ``supply_pipe_can_choke``, ``choke_substeps``: whether a unit's supply pipe end can choke
+  (its valve passes more than the pipe's sonic end), and the time-step division that keeps
+  such a pipe within the CFL limit.
+- ``supply_conductance``, ``supply_conductance_ratio``, ``dtva_misestimates``: the supply's
+  sonic conductance seen from a valve (regulator and supply pipe's choked end in series), its
+  ratio to the valve's, and the rule of thumb of when DTVA misestimates E_c.
 - ``grid_convergence_study``, ``GridRun``: the network run at several grid spacings with
   CFL-matched time steps under the same draw history.
 
@@ -33,21 +39,29 @@ The paper, Section 4.2 and Figure 20 (regulator, 8 m x 25 mm pipe, 9.6 L vessel,
 pipe; 10 mm grid, 2e-5 s step).
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from pneumo_twin.errors import DomainError
-from pneumo_twin.models.parameters import Ambient
-from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
+from pneumo_twin.models.parameters import Ambient, HeatExchange, Machine
+from pneumo_twin.physics.constants import (GAS_CONSTANT, HEAT_CAPACITY_RATIO,
+                                           ISO6358_REFERENCE_DENSITY)
 from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
                                            DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
-                                           DEFAULT_TIME_STEP, PipeNetwork)
+                                           DEFAULT_TIME_STEP, PipeNetwork, choked_end_flow,
+                                           largest_stable_time_step, sound_speed)
+from pneumo_twin.physics.valve_flow import mass_flow_iso6358
 
 __all__ = [
     "SupplyBlock", "SupplyNetwork", "IdealSupply", "build_supply", "GridRun",
-    "grid_convergence_study",
+    "grid_convergence_study", "supply_pipe_can_choke", "choke_substeps", "supply_conductance",
+    "supply_conductance_ratio", "dtva_misestimates", "DTVA_ERROR_LIMIT_PCT",
+    "DTVA_RELIABLE_CONDUCTANCE_RATIO",
 ]
 
 
@@ -70,9 +84,11 @@ class SupplyBlock:
     regulator_relief_mass : float
         Mass vented by the regulator's relief way since construction [kg].
     unit_outflow_mass : ndarray, shape (n_units,)
-        Mass delivered to each unit since construction [kg].
+        Mass delivered to each unit since construction [kg] (with the choke backlog: what the
+        unit drew).
     stored_mass : float
-        Mass held in the pipes and the vessel at the end of the block [kg].
+        Mass held in the pipes and the vessel at the end of the block, less the choke backlog
+        [kg].
     initial_stored_mass : float
         The same at construction [kg].
     """
@@ -88,7 +104,7 @@ class SupplyBlock:
     initial_stored_mass: float
 
     @property
-    def mass_balance_error(self):
+    def mass_balance_error(self) -> float:
         """Inflow - relief - outflow - change of stored mass [kg] (zero to round-off)."""
         return (self.regulator_inflow_mass - self.regulator_relief_mass
                 - float(np.sum(self.unit_outflow_mass))
@@ -138,6 +154,119 @@ def _draw_matrix(unit_names, unit_mass_flows, steps):
     return draws
 
 
+_CHOKED_WAVE_SPEED = 2.0 * math.sqrt(2.0 / (HEAT_CAPACITY_RATIO + 1.0))
+"""|u| + a of a steady sonic pipe exit over the stagnation sound speed, 2 a* / a_0 [-]."""
+
+
+def supply_pipe_can_choke(unit):
+    """Whether a unit's supply pipe end can choke: its valve's supply way passes, choked, more
+    than the pipe end at the same pressure (``choked_end_flow``); both flows scale with the
+    pressure, compared at 293.15 K.
+
+    Parameters
+    ----------
+    unit : pneumo_twin.models.parameters.ActuationUnit
+        A unit with a ``supply_pipe``.
+
+    Returns
+    -------
+    bool
+    """
+    temperature = 293.15
+    valve = mass_flow_iso6358(1.0e5, 0.0, temperature, unit.directional_valve.sonic_conductance,
+                              unit.directional_valve.critical_pressure_ratio)
+    return bool(valve > choked_end_flow(1.0e5, temperature, unit.supply_pipe.inner_diameter))
+
+
+def choke_substeps(machine, grid_spacing, time_step, temperature, cfl_max=DEFAULT_CFL_MAX):
+    """Whole sub-steps per ``time_step`` that keep a choked supply pipe within the CFL limit.
+
+    A sonic pipe exit reaches ``|u| + a = 2 a* = 1.83 a_0``, more than the flow a pipe that
+    does not choke carries; where a supply pipe can choke (``supply_pipe_can_choke``) the step
+    is divided so that ``1.02 * 1.83 a(T) dt / dx <= cfl_max``.
+
+    Parameters
+    ----------
+    machine : pneumo_twin.models.parameters.Machine
+    grid_spacing : float
+        Cell width [m].
+    time_step : float
+        Requested step [s].
+    temperature : float
+        Highest stagnation temperature of the supply [K].
+    cfl_max : float
+        Largest Courant number [-].
+
+    Returns
+    -------
+    int
+        >= 1 (1 when no supply pipe can choke, or the step is small enough).
+    """
+    if not any(unit.supply_pipe is not None and supply_pipe_can_choke(unit)
+               for unit in machine.units):
+        return 1
+    largest = largest_stable_time_step(
+        grid_spacing, 1.02 * _CHOKED_WAVE_SPEED * sound_speed(temperature), cfl_max)
+    return max(1, math.ceil(time_step / largest * (1.0 - 1e-12)))
+
+
+DTVA_ERROR_LIMIT_PCT = 5.0
+"""DTVA error in E_c beyond which an assessment warns [%]."""
+
+DTVA_RELIABLE_CONDUCTANCE_RATIO = 0.1
+"""``C_supply / C_valve`` above which DTVA's E_c is within ``DTVA_ERROR_LIMIT_PCT`` of the
+extended model's (the rule of thumb of ``docs/extended.md``, from ``pneumo-twin extended
+--map``) [-]."""
+
+
+def supply_conductance(machine, unit, temperature=293.15):
+    """Sonic conductance of a machine's supply as seen from a unit's valve [m^3/(s Pa)].
+
+    The regulator (C_reg) and the supply pipe's choked end (C_pipe, its choked flow
+    :func:`~pneumo_twin.physics.pipe_line.choked_end_flow` over ``p rho_0``) in series, by
+    the usual rule for ISO 6358 components in series with b about 0.5,
+    ``1 / C_supply^2 = 1 / C_reg^2 + 1 / C_pipe^2``.
+
+    Parameters
+    ----------
+    machine : pneumo_twin.models.parameters.Machine
+        With a regulator (extended supply).
+    unit : pneumo_twin.models.parameters.ActuationUnit
+        With a supply pipe.
+    temperature : float
+        Temperature of the supply air [K].
+
+    Returns
+    -------
+    float
+        C_supply [m^3/(s Pa)]; ``inf`` for a machine without a regulator (ideal supply).
+    """
+    if machine.regulator is None or unit.supply_pipe is None:
+        return math.inf
+    pipe = choked_end_flow(1.0e5, temperature, unit.supply_pipe.inner_diameter) / (
+        1.0e5 * ISO6358_REFERENCE_DENSITY)
+    regulator = machine.regulator.sonic_conductance
+    return 1.0 / math.sqrt(1.0 / regulator ** 2 + 1.0 / pipe ** 2)
+
+
+def supply_conductance_ratio(machine, unit, temperature=293.15):
+    """``C_supply / C_valve`` [-]: the supply's conductance over the unit's directional valve's
+    (``supply_conductance``); large for a stiff supply, below 1 for a starved one."""
+    return supply_conductance(machine, unit, temperature) / \
+        unit.directional_valve.sonic_conductance
+
+
+
+def dtva_misestimates(machine, unit, temperature=293.15):
+    """Whether a unit's supply is weak enough for DTVA (constant p_s) to misestimate its E_c
+    by more than ``DTVA_ERROR_LIMIT_PCT``: ``C_supply / C_valve`` below
+    ``DTVA_RELIABLE_CONDUCTANCE_RATIO``. False without an extended supply's parts."""
+    if machine.regulator is None or unit.supply_pipe is None:
+        return False
+    return supply_conductance_ratio(machine, unit, temperature) < \
+        DTVA_RELIABLE_CONDUCTANCE_RATIO
+
+
 class SupplyNetwork:
     """The Section 4.2 supply network of one machine (extended model).
 
@@ -155,7 +284,8 @@ class SupplyNetwork:
         Cell width of every pipe [m] (the paper: 10 mm).
     time_step : float
         Time step [s] (the paper: 2e-5 s); refused with a ``DomainError`` naming the pipe when
-        it breaks the CFL condition.
+        it breaks the CFL condition. Divided into ``choke_substeps`` whole steps when a supply
+        pipe can choke (``time_step`` then holds the step taken).
     pipe_heat_exchange : pneumo_twin.models.parameters.HeatExchange, optional
         Wall heat exchange of the pipes; default ``machine.supply_pipe_heat_exchange``.
     friction : {"blasius", "haaland", "none"}, optional
@@ -173,11 +303,14 @@ class SupplyNetwork:
     reservoir ``ambient``. The regulator starts closed (opening 0).
     """
 
-    def __init__(self, machine, *, distribution_pressure, ambient=Ambient(),
-                 distribution_temperature=None, grid_spacing=DEFAULT_GRID_SPACING,
-                 time_step=DEFAULT_TIME_STEP, pipe_heat_exchange=None, friction=None,
-                 initial_pressure=None, cfl_max=DEFAULT_CFL_MAX, design_mach=DEFAULT_DESIGN_MACH,
-                 artificial_viscosity=DEFAULT_ARTIFICIAL_VISCOSITY):
+    def __init__(self, machine: Machine, *, distribution_pressure: float,
+                 ambient: Ambient = Ambient(), distribution_temperature: float | None = None,
+                 grid_spacing: float = DEFAULT_GRID_SPACING,
+                 time_step: float = DEFAULT_TIME_STEP,
+                 pipe_heat_exchange: HeatExchange | None = None,
+                 friction: str | None = None, initial_pressure: float | None = None,
+                 cfl_max: float = DEFAULT_CFL_MAX, design_mach: float = DEFAULT_DESIGN_MACH,
+                 artificial_viscosity: float = DEFAULT_ARTIFICIAL_VISCOSITY):
         for key in ("regulator", "inlet_pipe", "vessel"):
             if getattr(machine, key) is None:
                 raise DomainError(f"{machine.name}.{key}", None, "given for the extended supply")
@@ -196,6 +329,9 @@ class SupplyNetwork:
         self.unit_names = tuple(unit.name for unit in machine.units)
         self._units = tuple(machine.units)
         self.distribution_pressure = float(distribution_pressure)
+        substeps = choke_substeps(machine, grid_spacing, time_step, max(t_amb, t_dist),
+                                  cfl_max)
+        time_step = time_step / substeps
         net = PipeNetwork(time_step, cfl_max=cfl_max, design_mach=design_mach,
                           artificial_viscosity=artificial_viscosity)
         pipe_options = dict(grid_spacing=grid_spacing, friction=friction,
@@ -234,16 +370,17 @@ class SupplyNetwork:
         self.initial_stored_mass = net.stored_mass()
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Simulated time since construction [s]."""
         return self.network.time
 
     @property
-    def cell_count(self):
+    def cell_count(self) -> int:
         """Number of pipe cells of the network."""
         return self.network.cell_count
 
-    def valve_inlet_state(self, unit_mass_flows=None):
+    def valve_inlet_state(self, unit_mass_flows: Sequence[float] | Mapping[str, float] | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
         """Current ``(pressure [Pa], temperature [K])`` arrays at the units' valve inlets.
 
         Parameters
@@ -256,7 +393,7 @@ class SupplyNetwork:
         states = [self.network.end_face_state(name, "right", draws) for name in self._pipe_names]
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
-    def line_coupling_state(self):
+    def line_coupling_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per unit ``(wave pressure [Pa], temperature [K], impedance [Pa s/kg])`` at its valve
         inlet: the pipe-end state at zero draw (the wave arriving along the supply pipe alone)
         and the pipe's characteristic impedance Z = a / A there, so that the valve inlet sees
@@ -267,16 +404,17 @@ class SupplyNetwork:
         speed = np.sqrt(HEAT_CAPACITY_RATIO * GAS_CONSTANT * temperature)
         return pressure, temperature, speed / areas
 
-    def vessel_state(self):
+    def vessel_state(self) -> tuple:
         """``(pressure [Pa], temperature [K], mass [kg])`` of the vessel."""
         return self.network.volume_state("vessel")
 
-    def regulator_outlet_state(self):
+    def regulator_outlet_state(self) -> tuple:
         """``(pressure [Pa], temperature [K])`` at the regulator outlet (section C_n, the inlet
         pipe's regulator end face)."""
         return self.network.end_face_state("inlet_pipe", "left")
 
-    def advance(self, duration, unit_mass_flows):
+    def advance(self, duration: float,
+                unit_mass_flows: Sequence[float] | Mapping[str, float]) -> SupplyBlock:
         """Advance the network by ``duration`` under the units' draws.
 
         Parameters
@@ -298,8 +436,9 @@ class SupplyNetwork:
         ------
         DomainError
             Bad arguments; a step breaking the CFL condition (naming the pipe, its wave speed
-            and the largest stable step); a draw above the choked capacity of a supply pipe.
-            The network is left at the last completed step.
+            and the largest stable step). The network is left at the last completed step. A
+            draw above the choked capacity of a supply pipe is limited by it
+            (``choke_backlog``).
         """
         steps = _step_count(duration, self.time_step)
         draws = _draw_matrix(self.unit_names, unit_mass_flows, steps)
@@ -308,15 +447,26 @@ class SupplyNetwork:
         return self._block(samples.time, samples.pressure[:n_units],
                            samples.temperature[:n_units])
 
+    def choke_backlog(self):
+        """Per unit, the mass it drew that its choked supply pipe has not passed yet [kg].
+
+        When a supply pipe's end chokes (its face sonic), it passes its choked flow only; the
+        rest of the draw is passed in the following steps (``PipeNetwork.flow_backlog``).
+        Counted as delivered to the unit and as mass missing from the network, so that the
+        balances hold while it is carried.
+        """
+        return np.array([self.network.flow_backlog(j) for j in range(len(self.unit_names))])
+
     def _block(self, time, pressure, temperature):
         supplied, relieved = self.network.regulator_masses("inlet_pipe", "left")
+        backlog = self.choke_backlog()
         return SupplyBlock(
             unit_names=self.unit_names, time=time, valve_inlet_pressure=pressure,
             valve_inlet_temperature=temperature, regulator_inflow_mass=supplied,
             regulator_relief_mass=relieved,
             unit_outflow_mass=np.array([self.network.flow_mass(j)
-                                        for j in range(len(self.unit_names))]),
-            stored_mass=self.network.stored_mass(),
+                                        for j in range(len(self.unit_names))]) + backlog,
+            stored_mass=self.network.stored_mass() - float(backlog.sum()),
             initial_stored_mass=self.initial_stored_mass)
 
 
@@ -340,8 +490,8 @@ class IdealSupply:
     sum of the draws and the stored mass is zero.
     """
 
-    def __init__(self, unit_names, supply_pressure, supply_temperature,
-                 time_step=DEFAULT_TIME_STEP):
+    def __init__(self, unit_names: Sequence[str], supply_pressure: float,
+                 supply_temperature: float, time_step: float = DEFAULT_TIME_STEP):
         if not (math.isfinite(supply_pressure) and supply_pressure > 0):
             raise DomainError("supply_pressure", supply_pressure, "> 0 Pa")
         if not (math.isfinite(supply_temperature) and supply_temperature > 0):
@@ -357,22 +507,24 @@ class IdealSupply:
         self._drawn = np.zeros(len(self.unit_names))
 
     @classmethod
-    def from_machine(cls, machine, time_step=DEFAULT_TIME_STEP):
+    def from_machine(cls, machine: Machine, time_step: float = DEFAULT_TIME_STEP) -> IdealSupply:
         """The ideal supply of a ``Machine``: its ``supply_pressure`` and ``supply_temperature``."""
         return cls([unit.name for unit in machine.units], machine.supply_pressure,
                    machine.supply_temperature, time_step)
 
-    def valve_inlet_state(self, unit_mass_flows=None):
+    def valve_inlet_state(self, unit_mass_flows: Sequence[float] | Mapping[str, float] | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
         """``(pressure [Pa], temperature [K])`` arrays at the valve inlets: p_s and T_s."""
         n = len(self.unit_names)
         return np.full(n, self.supply_pressure), np.full(n, self.supply_temperature)
 
-    def line_coupling_state(self):
+    def line_coupling_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(p_s [Pa], T_s [K], zero impedance)`` per unit: the ideal supply holds p_s."""
         pressure, temperature = self.valve_inlet_state()
         return pressure, temperature, np.zeros(len(self.unit_names))
 
-    def advance(self, duration, unit_mass_flows):
+    def advance(self, duration: float,
+                unit_mass_flows: Sequence[float] | Mapping[str, float]) -> SupplyBlock:
         """Advance by ``duration``; see ``SupplyNetwork.advance``."""
         steps = _step_count(duration, self.time_step)
         draws = _draw_matrix(self.unit_names, unit_mass_flows, steps)
@@ -390,7 +542,8 @@ class IdealSupply:
             unit_outflow_mass=self._drawn.copy(), stored_mass=0.0, initial_stored_mass=0.0)
 
 
-def build_supply(machine, *, distribution_pressure, ambient=Ambient(), **options):
+def build_supply(machine: Machine, *, distribution_pressure: float, ambient: Ambient = Ambient(),
+                 **options) -> SupplyNetwork | IdealSupply:
     """The supply a machine's ``supply_model`` asks for.
 
     Parameters
@@ -458,11 +611,13 @@ def _resample_draw(draw, draw_time_step, time_step, steps):
     return np.diff(mass) / time_step
 
 
-def grid_convergence_study(machine, draw_history, *, draw_time_step, distribution_pressure,
-                           ambient=Ambient(), cycles=1,
+def grid_convergence_study(machine: Machine, draw_history: Sequence, *, draw_time_step: float,
+                           distribution_pressure: float, ambient: Ambient = Ambient(),
+                           cycles: int = 1,
                            grid_spacings=(0.04, 0.02, 0.01),
                            reference_grid_spacing=DEFAULT_GRID_SPACING,
-                           reference_time_step=DEFAULT_TIME_STEP, **options):
+                           reference_time_step: float = DEFAULT_TIME_STEP,
+                           **options) -> list[GridRun]:
     """Run the supply network of a machine on several grids under one per-cycle draw history.
 
     Parameters

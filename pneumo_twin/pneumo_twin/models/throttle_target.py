@@ -21,14 +21,13 @@ the backward one. The search is ``scipy.optimize.brentq`` on log C of
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
 from pneumo_twin.errors import DomainError, SimulationError
-from pneumo_twin.models.parameters import ActuationUnit, Ambient
+from pneumo_twin.models.parameters import ActuationUnit, Ambient, Machine
 from pneumo_twin.models.work_cycle import CycleResult, simulate_work_cycle
 from pneumo_twin.physics.constants import GAS_CONSTANT, ISO6358_REFERENCE_DENSITY
 
@@ -86,11 +85,15 @@ def _choked_estimate(unit, ambient, velocity):
     return area * velocity / (ISO6358_REFERENCE_DENSITY * GAS_CONSTANT * ambient.temperature)
 
 
-def orifice_conductance_for_target(unit, ambient=None, *, side="beta", max_velocity=None,
-                                   motion_time=None, supply_pressure=7.1e5,
-                                   supply_temperature=None, tolerance=0.01,
-                                   relative_tolerance=1e-5, laminar_ratio_gap=None,
-                                   orifice_in_parallel=False, cycle_tolerance=1e-4):
+def orifice_conductance_for_target(unit: ActuationUnit, ambient: Ambient | None = None, *,
+                                   side: str = "beta", max_velocity: float | None = None,
+                                   motion_time: float | None = None,
+                                   supply_pressure: float = 7.1e5,
+                                   supply_temperature: float | None = None,
+                                   tolerance: float = 0.01, relative_tolerance: float = 1e-5,
+                                   laminar_ratio_gap: float | None = None,
+                                   orifice_in_parallel: bool = False,
+                                   cycle_tolerance: float = 1e-4) -> ThrottleTarget:
     """Find the throttle orifice conductance that achieves a target motion.
 
     Parameters
@@ -225,9 +228,13 @@ def orifice_conductance_for_target(unit, ambient=None, *, side="beta", max_veloc
                           _with_orifice(unit, side, conductance), cycles[root])
 
 
-def resolve_velocity_targets(unit, ambient=None, *, supply_pressure=7.1e5,
-                             supply_temperature=None, tolerance=0.01, relative_tolerance=1e-5,
-                             laminar_ratio_gap=None, orifice_in_parallel=False, max_rounds=4):
+def resolve_velocity_targets(unit: ActuationUnit, ambient: Ambient | None = None, *,
+                             supply_pressure: float = 7.1e5,
+                             supply_temperature: float | None = None, tolerance: float = 0.01,
+                             relative_tolerance: float = 1e-5,
+                             laminar_ratio_gap: float | None = None,
+                             orifice_in_parallel: bool = False,
+                             max_rounds: int = 4) -> ActuationUnit:
     """The unit with its work cycle's velocity targets turned into orifice conductances.
 
     Parameters
@@ -281,7 +288,7 @@ def resolve_velocity_targets(unit, ambient=None, *, supply_pressure=7.1e5,
             break
         check = simulate_work_cycle(
             unit, ambient, supply_pressure=supply_pressure, supply_temperature=supply_temperature,
-            output_interval=None, relative_tolerance=relative_tolerance, 
+            output_interval=None, relative_tolerance=relative_tolerance,
             orifice_in_parallel=orifice_in_parallel,
             **({} if laminar_ratio_gap is None else {"laminar_ratio_gap": laminar_ratio_gap}))
         errors = [check.max_forward_velocity / cycle.forward_velocity_target - 1.0,
@@ -297,18 +304,39 @@ def _has_targets(unit):
             or cycle.backward_velocity_target is not None)
 
 
-@functools.lru_cache(maxsize=512)
-def _resolved(unit, ambient, supply_pressure, supply_temperature, relative_tolerance,
-              laminar_ratio_gap, orifice_in_parallel):
-    return resolve_velocity_targets(unit, ambient, supply_pressure=supply_pressure,
-                                    supply_temperature=supply_temperature,
-                                    relative_tolerance=relative_tolerance,
-                                    laminar_ratio_gap=laminar_ratio_gap,
-                                    orifice_in_parallel=orifice_in_parallel)
+class _Memo:
+    """A bounded memo of resolved units, keyed by everything but the unit's name."""
+
+    def __init__(self, size=512):
+        self.size = size
+        self.entries = {}
+        self.hits = self.misses = 0
+
+    def get(self, key):
+        try:
+            value = self.entries.get(key)
+        except TypeError:              # an unhashable parameter set (a list somewhere)
+            return None
+        self.hits += value is not None
+        return value
+
+    def put(self, key, value):
+        self.misses += 1
+        try:
+            self.entries[key] = value
+        except TypeError:
+            return
+        while len(self.entries) > self.size:
+            del self.entries[next(iter(self.entries))]
 
 
-def resolve_unit(unit, ambient=None, *, supply_pressure, supply_temperature=None,
-                 relative_tolerance=1e-5, laminar_ratio_gap=None, orifice_in_parallel=False):
+_RESOLVED = _Memo()
+
+
+def resolve_unit(unit: ActuationUnit, ambient: Ambient | None = None, *,
+                 supply_pressure: float, supply_temperature: float | None = None,
+                 relative_tolerance: float = 1e-5, laminar_ratio_gap: float | None = None,
+                 orifice_in_parallel: bool = False) -> ActuationUnit:
     """``unit`` with its work cycle's velocity targets turned into orifice conductances.
 
     :func:`resolve_velocity_targets` at the given supply, memoised: units that differ only by
@@ -334,17 +362,21 @@ def resolve_unit(unit, ambient=None, *, supply_pressure, supply_temperature=None
     if not _has_targets(unit):
         return unit
     ambient = ambient if ambient is not None else Ambient()
-    arguments = (dataclasses.replace(unit, name=""), ambient, float(supply_pressure),
-                 None if supply_temperature is None else float(supply_temperature),
-                 float(relative_tolerance), laminar_ratio_gap, bool(orifice_in_parallel))
-    try:
-        resolved = _resolved(*arguments)
-    except TypeError:          # an unhashable parameter set (a list somewhere): no cache
-        resolved = _resolved.__wrapped__(*arguments)
+    key = (dataclasses.replace(unit, name=""), ambient, float(supply_pressure),
+           None if supply_temperature is None else float(supply_temperature),
+           float(relative_tolerance), laminar_ratio_gap, bool(orifice_in_parallel))
+    resolved = _RESOLVED.get(key)
+    if resolved is None:
+        resolved = resolve_velocity_targets(unit, ambient, supply_pressure=supply_pressure,
+                                            supply_temperature=supply_temperature,
+                                            relative_tolerance=relative_tolerance,
+                                            laminar_ratio_gap=laminar_ratio_gap,
+                                            orifice_in_parallel=orifice_in_parallel)
+        _RESOLVED.put(key, resolved)
     return dataclasses.replace(resolved, name=unit.name)
 
 
-def resolve_machine_units(machine, ambient):
+def resolve_machine_units(machine: Machine, ambient: Ambient) -> tuple[ActuationUnit, ...]:
     """Every unit of ``machine`` through :func:`resolve_unit` at the machine's nominal
     ``supply_pressure`` and ``supply_temperature`` (a tuple, configuration order), so that the
     live twin and the offline machine model simulate the same parameters."""

@@ -34,24 +34,23 @@ from __future__ import annotations
 import bisect
 import math
 import time
-from collections import deque
-
-import numpy as np
 
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 
 from pneumo_msgs.msg import ActuatorState, CycleReport, SupplyDraw, SupplyPressure, ValveCommand
 from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
 from pneumo_twin.models.coupling import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
                                          SupplyFilter, initial_supply_state)
-from pneumo_twin.models.cycle_energy import cycle_energy_figures, energy_reference
+from pneumo_twin.models.cycle_energy import energy_reference
 from pneumo_twin.models.cycle_records import CycleTracker
 from pneumo_twin.models.throttle_target import resolve_unit
 from pneumo_twin.models.measured import plant_specific_energy
+from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (PLANT_PARAMS, CountingPublisher, Diagnostics,
-                                      ModelClock, Param, PublisherLiveness, declare_params,
+from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, draw_message, phase_of,
+                                             report_message, state_message)
+from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, PLANT_PARAMS,
+                                      Param, PublisherLiveness, TwinNode, declare_params,
                                       load_plant_selection, node_main, range_check_callback)
 
 __all__ = ["ActuatorNode", "PARAMS", "main"]
@@ -90,19 +89,9 @@ _FLOW_ALPHA = SAMPLE_COLUMNS.index("valve_flow_alpha")
 _FLOW_BETA = SAMPLE_COLUMNS.index("valve_flow_beta")
 _COMMAND = SAMPLE_COLUMNS.index("valve_command")
 _TIME = SAMPLE_COLUMNS.index("time")
-_Y = [SAMPLE_COLUMNS.index(name) for name in (
-    "chamber_temperature_alpha", "chamber_pressure_alpha", "pipe_temperature_alpha",
-    "pipe_pressure_alpha", "position", "velocity", "chamber_temperature_beta",
-    "chamber_pressure_beta", "pipe_temperature_beta", "pipe_pressure_beta")]
-_THROTTLE_ALPHA = SAMPLE_COLUMNS.index("throttle_flow_alpha")
-_THROTTLE_BETA = SAMPLE_COLUMNS.index("throttle_flow_beta")
-_EVENT_PHASE = {"front_contact": ActuatorState.PHASE_DWELL,
-                "rear_contact": ActuatorState.PHASE_STOP,
-                "front_release": ActuatorState.PHASE_BACKWARD,
-                "rear_release": ActuatorState.PHASE_FORWARD}
 
 
-class ActuatorNode(Node):
+class ActuatorNode(TwinNode):
     """One actuation unit in real time (see the module docstring).
 
     Raises
@@ -156,14 +145,10 @@ class ActuatorNode(Node):
         self._draw_messages = 0
         self._draw_dropped = 0
         self._state_due = 0.0
-        self._last_target = None
-        self.stats = {"ticks": 0, "overruns": 0, "max_lag": 0.0, "last_lag": 0.0,
-                      "max_tick_delay": 0.0, "cycles": 0}
-        self._overrun_time = -math.inf
+        self.stats = TickStats(self.period, self.lag_limit, history=LAG_HISTORY)
+        self.cycles = 0
         self._supply_liveness = PublisherLiveness()
         self._cycling = False
-        self._lags = deque(maxlen=LAG_HISTORY)
-        self._delays = deque(maxlen=LAG_HISTORY)
 
         machine, unit = self.machine.name, self.unit.name
         counted = {"publisher_class": CountingPublisher}  # published:<topic> in diagnostics
@@ -197,7 +182,7 @@ class ActuatorNode(Node):
             if parameter.name == "state_rate":
                 self.state_period = 1.0 / parameter.value
             elif parameter.name == "lag_limit":
-                self.lag_limit = float(parameter.value)
+                self.lag_limit = self.stats.lag_limit = float(parameter.value)
             elif parameter.name == "drop_every_n_draw":
                 self.drop_every = int(parameter.value)
             elif parameter.name == "inject_delay":
@@ -249,15 +234,11 @@ class ActuatorNode(Node):
         if self._cycling is False and self._pending:
             # real-time figures count from the first valve command on
             self._cycling = True
-            self.stats.update(max_lag=0.0, max_tick_delay=0.0, overruns=0, ticks=0)
-            self._lags.clear()
-            self._delays.clear()
+            self.stats.reset()
         if self.inject_delay > 0.0:
             end = time.perf_counter() + self.inject_delay
             while time.perf_counter() < end:
                 pass
-        delay = 0.0 if self._last_target is None else target - self._last_target - self.period
-        self._last_target = target
         self.advance_to(target)
         if target >= self._draw_due:
             self.publish_draw()
@@ -265,19 +246,9 @@ class ActuatorNode(Node):
         if target >= self._state_due:
             self.publish_state()
             self._state_due = target + self.state_period * 0.999
-        lag = self.clock.now() - target
-        stats = self.stats
-        stats["ticks"] += 1
-        stats["last_lag"] = lag
-        stats["max_lag"] = max(stats["max_lag"], lag)
-        stats["max_tick_delay"] = max(stats["max_tick_delay"], delay)
-        self._lags.append(lag)
-        self._delays.append(delay)
-        if lag > self.lag_limit or delay > self.lag_limit:
-            stats["overruns"] += 1
-            first = self._overrun_time < target - self.diagnostics_period_s()
-            self._overrun_time = target
-            if first:
+        last_overrun = self.stats.last_overrun
+        if self.stats.record(target, self.clock.now() - target):
+            if last_overrun < target - self.diagnostics_period_s():
                 self.diagnostics.publish()
 
     def diagnostics_period_s(self):
@@ -316,7 +287,7 @@ class ActuatorNode(Node):
             self._draw_samples.extend(zip(samples[:, _TIME], cumulative, flows))
             self._last_row = samples[-1]
         for event in block.events:
-            if event.kind in _EVENT_PHASE:
+            if event.kind in EVENT_PHASE:
                 self.publish_event_state(event)
         for record in self.tracker.feed(block.events):
             self.publish_report(record)
@@ -335,13 +306,12 @@ class ActuatorNode(Node):
             return
         self._send_draw(rows)
 
+    def _cycle_index(self):
+        return self.tracker.cycle_index + (1 if self.tracker.open else 0)
+
     def _send_draw(self, rows):
-        msg = SupplyDraw(machine=self.machine.name, unit=self.unit.name,
-                         cycle_index=self.tracker.cycle_index + (1 if self.tracker.open else 0))
-        self.clock.to_stamp(rows[-1][0], msg.header.stamp)
-        msg.sample_period = self.draw_period if len(rows) > 1 else 0.0
-        msg.cumulative_mass = [float(r[1]) for r in rows]
-        msg.mass_flow = [float(r[2]) for r in rows]
+        msg = draw_message(self.clock, self.machine.name, self.unit.name, self._cycle_index(),
+                           rows, self.draw_period)
         self._last_draw = (float(rows[-1][0]), float(rows[-1][1]))
         self.draw_pub.publish(msg)
 
@@ -353,83 +323,35 @@ class ActuatorNode(Node):
         if not rows or rows[-1][0] < self.model.time:
             self._send_draw([(self.model.time, self.model.totals.supply_mass, math.nan)])
 
-    def _phase(self, command, contact):
-        if command > 0.0:
-            return ActuatorState.PHASE_DWELL if contact > 0 else ActuatorState.PHASE_FORWARD
-        return ActuatorState.PHASE_STOP if contact < 0 else ActuatorState.PHASE_BACKWARD
-
-    def _state_msg(self, stamp_time, y, command, phase):
-        msg = ActuatorState(unit=self.unit.name, phase=phase,
-                            cycle_index=self.tracker.cycle_index + (1 if self.tracker.open
-                                                                    else 0))
-        self.clock.to_stamp(stamp_time, msg.header.stamp)
-        msg.valve_command = ValveCommand.EXTEND if command > 0.0 else ValveCommand.RETRACT
-        (msg.chamber_alpha_temperature, msg.chamber_alpha_pressure,
-         msg.pipe_alpha_temperature, msg.pipe_alpha_pressure, msg.position, msg.velocity,
-         msg.chamber_beta_temperature, msg.chamber_beta_pressure,
-         msg.pipe_beta_temperature, msg.pipe_beta_pressure) = (float(v) for v in y)
-        msg.supply_pressure = float(self.filter.pressure)
-        msg.supply_temperature = float(self.filter.temperature)
-        return msg
+    def _state_msg(self, stamp_time, y, command, phase, row=None):
+        return state_message(self.clock, self.unit.name, self._cycle_index(), stamp_time, y,
+                             command, phase, self.filter.pressure, self.filter.temperature, row)
 
     def publish_state(self):
         """The state at the model time (flows from the last draw sample)."""
-        y = self.model.state
-        msg = self._state_msg(self.model.time, y, self._command,
-                              self._phase(self._command, self.model.contact))
-        row = getattr(self, "_last_row", None)
-        if row is not None:
-            msg.valve_alpha_mass_flow = float(row[_FLOW_ALPHA])
-            msg.valve_beta_mass_flow = float(row[_FLOW_BETA])
-            msg.throttle_alpha_mass_flow = float(row[_THROTTLE_ALPHA])
-            msg.throttle_beta_mass_flow = float(row[_THROTTLE_BETA])
-        else:
-            msg.valve_alpha_mass_flow = msg.valve_beta_mass_flow = math.nan
-            msg.throttle_alpha_mass_flow = msg.throttle_beta_mass_flow = math.nan
-        self.state_pub.publish(msg)
+        self.state_pub.publish(self._state_msg(
+            self.model.time, self.model.state, self._command,
+            phase_of(self._command, self.model.contact), getattr(self, "_last_row", None)))
 
     def publish_event_state(self, event):
         """The state at an end-stop event, stamped at the event (flows unknown: NaN)."""
-        msg = self._state_msg(event.time, event.state, event.valve_command,
-                              _EVENT_PHASE[event.kind])
-        msg.valve_alpha_mass_flow = msg.valve_beta_mass_flow = math.nan
-        msg.throttle_alpha_mass_flow = msg.throttle_beta_mass_flow = math.nan
-        self.state_pub.publish(msg)
+        self.state_pub.publish(self._state_msg(event.time, event.state, event.valve_command,
+                                               EVENT_PHASE[event.kind]))
 
     def publish_report(self, record):
         """CycleReport of a completed cycle."""
-        figures = cycle_energy_figures(record, self.reference)
-        msg = CycleReport(machine=self.machine.name, unit=self.unit.name,
-                          cycle_index=record.cycle_index, period=record.period,
-                          accounting=self.reference.accounting,
-                          air_mass=figures["air_mass"],
-                          supply_port_mass=record.supply_port_mass,
-                          chamber_alpha_discharge_mass=record.chamber_alpha_discharge_mass,
-                          chamber_beta_discharge_mass=record.chamber_beta_discharge_mass,
-                          specific_energy=self.specific_energy, energy=figures["energy"],
-                          steady_state_energy=figures["steady_state_energy"],
-                          energy_ratio=figures["energy_ratio"],
-                          tau_pbeta=figures["tau_pbeta"], time_ratio=figures["time_ratio"],
-                          forward_motion_time=record.forward_motion_time,
-                          dwell_time=record.dwell_time,
-                          backward_motion_time=record.backward_motion_time,
-                          stop_time=record.stop_time,
-                          max_forward_velocity=record.max_forward_velocity,
-                          residual_beta_pressure=record.residual_beta_pressure)
-        self.clock.to_stamp(record.end_time, msg.header.stamp)
-        self.clock.to_stamp(record.start_time, msg.cycle_start)
-        self.report_pub.publish(msg)
-        self.stats["cycles"] += 1
+        self.report_pub.publish(report_message(self.clock, self.machine.name, self.unit.name,
+                                               record, self.reference))
+        self.cycles += 1
 
     def collect_diagnostics(self):
         stats = self.stats
         now = self.clock.now() or 0.0
-        lagging = now - self._overrun_time < self.diagnostics_period_s()
-        if lagging:
+        if now - stats.last_overrun < self.diagnostics_period_s():
             level = "WARN"
-            message = (f"behind real time: lag {stats['last_lag'] * 1e3:.2f} ms, max "
-                       f"{stats['max_lag'] * 1e3:.2f} ms, max tick delay "
-                       f"{stats['max_tick_delay'] * 1e3:.2f} ms, {stats['overruns']} overruns")
+            message = (f"behind real time: lag {stats.last_lag * 1e3:.2f} ms, max "
+                       f"{stats.max_lag * 1e3:.2f} ms, max tick delay "
+                       f"{stats.max_delay * 1e3:.2f} ms, {stats.overruns} overruns")
         elif self._supply_liveness.alive is False:
             level = "WARN"
             message = ("supply publisher " + ("stopped" if self._supply_liveness.ended
@@ -437,19 +359,13 @@ class ActuatorNode(Node):
                        + ": holding the last supply pressure")
         else:
             level = "OK"
-            message = f"real time, {stats['overruns']} overruns"
-        values = {
-            "model_time": self.model.time, "lag": stats["last_lag"], "max_lag": stats["max_lag"],
-            "max_tick_delay": stats["max_tick_delay"], "overruns": stats["overruns"],
-            "ticks": stats["ticks"], "lag_limit": self.lag_limit,
-            "lag_p50": _percentile(self._lags, 50), "lag_p99": _percentile(self._lags, 99),
-            "tick_delay_p99": _percentile(self._delays, 99),
-            "cumulative_mass": self._last_draw[1],
-            "cumulative_mass_time": self._last_draw[0],
-            "draw_messages": self._draw_messages, "draw_dropped": self._draw_dropped,
-            "cycles": stats["cycles"], "supply_pressure": float(self.filter.pressure),
-            "supply_messages": self._supply_messages,
-        }
+            message = f"real time, {stats.overruns} overruns"
+        values = dict(stats.summary(), model_time=self.model.time,
+                      cumulative_mass=self._last_draw[1],
+                      cumulative_mass_time=self._last_draw[0],
+                      draw_messages=self._draw_messages, draw_dropped=self._draw_dropped,
+                      cycles=self.cycles, supply_pressure=float(self.filter.pressure),
+                      supply_messages=self._supply_messages)
         return level, message, values
 
     def finish(self, timeout=1.0):
@@ -459,10 +375,6 @@ class ActuatorNode(Node):
         if timeout > 0:
             self.draw_pub.wait_for_all_acked(_duration(timeout))
         self.diagnostics.flush(timeout)
-
-
-def _percentile(values, q):
-    return float(np.percentile(np.fromiter(values, float), q)) if values else math.nan
 
 
 def _duration(seconds):

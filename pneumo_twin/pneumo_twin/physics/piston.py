@@ -26,7 +26,6 @@ over a short ramp, ``force_window_weight``.
 import math
 
 import numpy as np
-from numba import njit
 
 from pneumo_twin.physics.constants import STANDARD_GRAVITY
 
@@ -172,13 +171,3 @@ def end_stop_holds(driving_force, contact, coulomb_friction):
         True while the force pushes into the stop or pulls away by at most F_c.
     """
     return contact * driving_force >= -coulomb_friction
-
-
-_pneumatic_force = njit(cache=True)(pneumatic_force)
-_force_window_weight = njit(cache=True)(force_window_weight)
-_piston_acceleration = njit(cache=True)(piston_acceleration)
-
-
-@njit(cache=True)
-def _friction_force(velocity, coulomb_friction, viscous_friction, stiction_velocity):
-    return coulomb_friction * math.tanh(velocity / stiction_velocity) + viscous_friction * velocity
