@@ -5,7 +5,7 @@ default plant as ``pneumo-twin plant --hmi`` runs it (``PlantRunner``): the twin
 this process, the bridge in a process of its own on free ports of 127.0.0.1 (read from its
 log), and a DDS node of the test that keeps every CycleReport of
 unit_a and every PlantEnergy as rclpy delivers them, for comparison with what the WebSocket
-clients decode, and publishes a latency probe.
+clients decode.
 """
 from __future__ import annotations
 
@@ -67,12 +67,6 @@ class LivePlant:
                 (interface.PLANT_ENERGY_TOPIC, PlantEnergy, interface.REPORT_QOS),
                 (interface.DIAGNOSTICS_TOPIC, DiagnosticArray, interface.DIAGNOSTICS_QOS)):
             node.create_subscription(msg_type, topic, lambda m, t=topic: self._keep(t, m), qos)
-        # a probe the latency test publishes on, stamped at publication (the twin's stamps are
-        # model times: a valve command's lies ahead, a supply sample's behind)
-        from pneumo_msgs.msg import ActuatorState
-
-        self.probe_topic = "/hmi_test/probe/state"
-        self.probe = node.create_publisher(ActuatorState, self.probe_topic, interface.STATE_QOS)
         self.dds_node = node
         self.runner.executor.add_node(node)
         self._thread = threading.Thread(target=self._spin, name="live-plant-spin", daemon=True)

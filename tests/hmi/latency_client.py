@@ -1,8 +1,9 @@
 """A Foxglove WebSocket client process for the latency test (nothing of the bridge in it).
 
-    python latency_client.py PORT PROBE_TOPIC SECONDS
+    python latency_client.py PORT PROBE_TOPIC SECONDS [TOPIC,TOPIC,...]
 
-Subscribes to every advertised channel, prints ``SUBSCRIBED``, then for SECONDS records, for
+Subscribes to the probe and the listed topics (default: every advertised channel), prints
+``SUBSCRIBED``, then for SECONDS records, for
 each message on PROBE_TOPIC, its receive time minus its ``header.stamp`` (the first field of
 the CDR payload after the 4-byte encapsulation header), and prints one JSON line:
 ``{"latencies": [s, ...], "counts": {topic: n}}``. In a process of its own, so the receiving
@@ -16,7 +17,7 @@ import time
 from websockets.sync.client import connect
 
 
-def main(port, probe, seconds):
+def main(port, probe, seconds, topics=None):
     counts, latencies, channels = {}, [], {}
     with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.websocket.v1"],
                  max_size=None) as ws:
@@ -35,8 +36,10 @@ def main(port, probe, seconds):
                     channels.update({c["id"]: c["topic"] for c in json.loads(msg)["channels"]})
         except TimeoutError:
             pass
+        wanted = [cid for cid, topic in channels.items()
+                  if topics is None or topic in topics or topic == probe]
         ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-            {"id": cid, "channelId": cid} for cid in channels]}))
+            {"id": cid, "channelId": cid} for cid in wanted]}))
         print("SUBSCRIBED", flush=True)
         end = time.monotonic() + seconds
         while time.monotonic() < end:
@@ -57,4 +60,5 @@ def main(port, probe, seconds):
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]), sys.argv[2], float(sys.argv[3]))
+    main(int(sys.argv[1]), sys.argv[2], float(sys.argv[3]),
+         set(sys.argv[4].split(",")) if len(sys.argv) > 4 else None)

@@ -118,7 +118,7 @@ def test_channels_advertised_forwarded_only_when_subscribed_and_withdrawn(server
     with FoxgloveClient(server.port) as client:
         channels = client.wait_for_topics(["/a", "/b"])
         assert client.server_info["name"] == "pneumo-twin"
-        for topic, channel in channels.items():
+        for channel in channels.values():
             assert (channel["encoding"], channel["schemaEncoding"]) == ("cdr", "ros2msg")
             assert (channel["schemaName"], channel["schema"]) == ("test_msgs/msg/Value", SCHEMA)
         assert server.publish("/a", payload(0), 1) == 0      # nobody subscribed: not queued
@@ -171,7 +171,7 @@ def test_a_stalled_client_drops_its_oldest_messages_and_delays_nobody(server):
             server.publish("/fast", payload(i, size), i)
             worst_call = max(worst_call, time.perf_counter() - start)
             if i % 32 == 31:   # pace the producer to the reading client, not to the stalled one
-                wait_until(lambda: len(received) >= i - 32, 10, "the reading client")
+                wait_until(lambda i=i: len(received) >= i - 32, 10, "the reading client")
         wait_until(lambda: len(received) == n, 10, "every message at the reading client")
         stop.set()
         thread.join(5)

@@ -177,7 +177,8 @@ def test_dashboard_shows_every_unit_and_follows_the_cycles(live_plant, browser, 
                             "a newer cycle of every unit")
     for key in keys:
         cycle = cycle_of(later[key])
-        live_plant.wait(lambda: any(r["cycle_index"] == cycle for r in reports[key]), 10,
+        live_plant.wait(lambda key=key, cycle=cycle: any(r["cycle_index"] == cycle
+                                                         for r in reports[key]), 10,
                         f"cycle {cycle} of {key} on DDS")
         row = next(r for r in reports[key] if r["cycle_index"] == cycle)
         assert later[key]["ec"] == f"{row['energy']:.2f}", (key, later[key], row["energy"])

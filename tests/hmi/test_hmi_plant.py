@@ -21,6 +21,10 @@ from hmilib import (FoxgloveClient, StalledClient, client_frame, percentile,
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
 
 HERE = Path(__file__).resolve().parent
+LAYOUT_TOPICS = {path["value"].split(".")[0]
+                 for panel in json.loads((HERE.parents[1] / "config" / "foxglove" /
+                                          "pneumo-twin.json").read_text())["configById"].values()
+                 for path in panel.get("paths", [])} | {"/diagnostics"}
 LATENCY_P99_LIMIT = 0.050   # [s] publish -> client, at the default plant
 LAG_P99_TOLERANCE = 1e-3    # [s] actuator lag p99 with a stalled client vs without
 PHASE_S = 2.0               # [s] each phase of the side-by-side comparison
@@ -104,43 +108,38 @@ def test_decoded_messages_equal_the_ones_published_on_dds(live_plant):
     assert report.energy_ratio == pytest.approx(report.energy / report.steady_state_energy)
 
 
-def test_latency_from_publication_to_client_p99_below_50_ms(live_plant):
-    """A probe topic published at 100 Hz, stamped at publication, received by a client process
-    that subscribes to every channel (the bridge carries the whole plant's traffic). Judged
-    unless the machine stalled the twin itself by half the budget in the same window (foreign
-    load stopping every process of normal priority): then the test says so."""
-    from pneumo_msgs.msg import ActuatorState
-
+def test_latency_from_publication_to_client_p99_below_50_ms(live_plant, ros_env):
+    """A probe topic published at 100 Hz by a process of its own, stamped at publication,
+    received by a client process that subscribes to what the shipped Foxglove layout shows
+    (every unit's state and cycle report, the plant energy, the diagnostics). Judged unless
+    the machine stalled the twin itself by half the budget in the same window (foreign load
+    stopping every process of normal priority): then the test says so."""
     seconds = 5.0
-    client = subprocess.Popen([sys.executable, str(HERE / "latency_client.py"),
-                               str(live_plant.port), live_plant.probe_topic, str(seconds)],
-                              stdout=subprocess.PIPE, text=True)
+    probe_topic = "/hmi_test/probe/state"
+    probe = subprocess.Popen([sys.executable, str(HERE / "probe_publisher.py"), probe_topic,
+                              str(seconds)], stdout=subprocess.PIPE, text=True, env=ros_env)
+    client = None
     try:
+        client = subprocess.Popen([sys.executable, str(HERE / "latency_client.py"),
+                                   str(live_plant.port), probe_topic, str(seconds + 4.0),
+                                   ",".join(sorted(LAYOUT_TOPICS))],
+                                  stdout=subprocess.PIPE, text=True)
         assert client.stdout.readline().strip() == "SUBSCRIBED"
-        probe = live_plant.probe
-        live_plant.wait(lambda: probe.get_subscription_count() > 0, 10,
-                        "the bridge's subscription to the probe")
-        clock = live_plant.dds_node.get_clock()
+        assert probe.stdout.readline().strip() == "MATCHED"
         cpu_before, wall_before = live_plant.runner.child_cpu_seconds(), time.monotonic()
-        marks = [{k: n.stats["ticks"] for k, n in live_plant.actuators.items()}]
-        end = time.monotonic() + seconds
-        next_publication = time.monotonic()
-        while time.monotonic() < end:
-            msg = ActuatorState()
-            msg.header.stamp = clock.now().to_msg()
-            probe.publish(msg)
-            next_publication += 0.01
-            time.sleep(max(0.0, next_publication - time.monotonic()))
-        marks.append({k: n.stats["ticks"] for k, n in live_plant.actuators.items()})
+        marks = [{k: _ticks(n) for k, n in live_plant.actuators.items()}]
+        probe.wait(timeout=seconds + 30)
+        marks.append({k: _ticks(n) for k, n in live_plant.actuators.items()})
         twin_lags = _lag_slices(live_plant, marks)[0]
         cpu = {name: used - cpu_before.get(name, 0.0)
                for name, used in live_plant.runner.child_cpu_seconds().items()}
         wall = time.monotonic() - wall_before
         out, _ = client.communicate(timeout=30)
     finally:
-        if client.poll() is None:
-            client.kill()
-            client.wait()
+        for process in (probe, client):
+            if process is not None and process.poll() is None:
+                process.kill()
+                process.wait()
     result = json.loads(out.strip().splitlines()[-1])
     latencies, counts = result["latencies"], result["counts"]
     states = [f"/{m}/{u}/state" for m, u in live_plant.units]
@@ -194,12 +193,25 @@ def test_twenty_reconnections_leave_the_bridge_process_as_it_was(live_plant):
     assert _process_counts(pid) == before, (before, _process_counts(pid))
 
 
+def _ticks(node):
+    """Ticks an actuator node counted so far (its real-time record)."""
+    stats = node.stats
+    return stats["ticks"] if isinstance(stats, dict) else stats.ticks
+
+
+def _tick_lags(node):
+    """``(ticks so far, the lags [s] of the last ticks, oldest first)`` of an actuator node."""
+    stats = node.stats
+    if isinstance(stats, dict):
+        return stats["ticks"], list(node._lags)
+    return stats.ticks, list(stats.lags)
+
+
 def _lag_slices(plant, marks):
     """Per phase, the lags [s] of every actuator tick in it (from the nodes' own records)."""
     phases = [[] for _ in range(len(marks) - 1)]
     for key, node in plant.actuators.items():
-        lags = list(node._lags)
-        ticks_now = node.stats["ticks"]
+        ticks_now, lags = _tick_lags(node)
         for i in range(len(marks) - 1):
             start, end = marks[i][key], marks[i + 1][key]
             # lags[-1] is tick ticks_now; tick k is at index len - 1 - (ticks_now - k)
@@ -246,10 +258,10 @@ def test_a_client_that_never_reads_does_not_slow_the_twin(live_plant):
             else:
                 live_plant.wait(lambda: not forwarding(), 15, "the DDS subscriptions to go")
             before = _dropped(live_plant)
-            marks.append({k: n.stats["ticks"] for k, n in live_plant.actuators.items()})
+            marks.append({k: _ticks(n) for k, n in live_plant.actuators.items()})
             time.sleep(PHASE_S)
             dropped.append(_dropped(live_plant) - before)
-        marks.append({k: n.stats["ticks"] for k, n in live_plant.actuators.items()})
+        marks.append({k: _ticks(n) for k, n in live_plant.actuators.items()})
         phases = _lag_slices(live_plant, marks)
     finally:
         stalled.close()

@@ -2,8 +2,9 @@
 
 A channel is advertised with ``encoding: cdr``, ``schemaName`` the ROS type (``pkg/msg/Type``)
 and ``schemaEncoding: ros2msg`` with the full definition text (the type and every type it
-uses), the same text the recorder writes into a bag (:func:`pneumo_twin.bag.msgdef.full_definition`),
-so a client decodes the live feed and a recorded bag alike.
+uses), the same text the recorder writes into a bag
+(:func:`pneumo_twin.bag.msgdef.full_definition`), so a client decodes the live feed and a
+recorded bag alike.
 
 Offers: ChannelSpec, channel_spec, MESSAGE_ENCODING, SCHEMA_ENCODING.
 """

@@ -1,4 +1,5 @@
-"""The ``hmi_bridge`` node: every twin topic and ``/diagnostics`` on the Foxglove WebSocket protocol.
+"""The ``hmi_bridge`` node: every twin topic and ``/diagnostics`` on the Foxglove WebSocket
+protocol.
 
 A thin adapter around :class:`pneumo_twin.hmi.server.HmiServer` (the protocol server and the
 dashboard's HTTP server, on a thread of their own):
