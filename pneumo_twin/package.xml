@@ -25,6 +25,9 @@
   <exec_depend>python3-mcap-ros2-support</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
+  <!-- hmi_bridge: websockets (rosdep python3-websockets) and foxglove-websocket (PyPI only,
+       pinned in requirements.lock) -->
+  <exec_depend>python3-websockets</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

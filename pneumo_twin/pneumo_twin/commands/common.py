@@ -114,10 +114,10 @@ def bounded_int(low, high):
 
 # --- node parameters (--set) ----------------------------------------------------------------
 
-_SET_TARGETS = ("actuators", "distribution", "compressor", "controller")
+_SET_TARGETS = ("actuators", "distribution", "compressor", "controller", "hmi")
 _NODE_MODULES = {"actuator": "actuator_node", "distribution": "distribution_node",
                  "compressor": "compressor_node", "controller": "cycle_controller",
-                 "machine": "machine_node"}
+                 "machine": "machine_node", "hmi": "hmi_bridge"}
 _COMPOSED_UNIT_PARAMS = ("drop_every_n_draw",)   # a unit's own settings of a machine_node
 _LAUNCHER_PARAMS = ("config", "machine", "unit", "cycles")  # set by the launcher itself
 
@@ -185,7 +185,7 @@ def validate_settings(plant, settings, tables=None, layout="nodes"):
             kind = target
         else:
             kind = None
-        if kind is not None and layout == "composed" and kind != "compressor":
+        if kind is not None and layout == "composed" and kind not in ("compressor", "hmi"):
             if target in units:
                 params = {p.name: p for p in tables["actuator"]
                           if p.name in _COMPOSED_UNIT_PARAMS}

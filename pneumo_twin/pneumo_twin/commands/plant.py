@@ -6,7 +6,7 @@ Usage::
                       [--cycles N | --duration S]
                       [--report DIR] [--set TARGET:NAME=VALUE ...]
                       [--record [--record-dir DIR]] [--quiet]
-                      [--machines NAME[,NAME...]] [--compressor]
+                      [--machines NAME[,NAME...]] [--compressor] [--hmi [PORT]]
 
 The command parses the arguments; the plant library (``pneumo_twin.plant``) starts, watches and
 stops the nodes (``plant.runner.PlantRunner``), records them (``plant.recording``) and writes
@@ -19,6 +19,11 @@ Recording (``--record``; on by default in ``pneumo-twin run``) writes a rosbag2 
 every twin topic and ``/diagnostics`` into ``--record-dir`` (default ``<report>/bag``, else
 ``pneumo_bag_<date-time>``); report.json compares its counts per topic with what the nodes
 published.
+
+HMIs (``--hmi [PORT]``): the ``hmi_bridge`` node, in a process of its own in both modes (like
+the recorder, it takes no time from the twin's executor), serves every twin topic and
+``/diagnostics`` on the Foxglove WebSocket protocol at PORT (default 8765) and the plant
+dashboard over HTTP (its ``http_port``, default 8080; ``--set hmi:http_port=N``).
 
 Offers: add_arguments, add_plant_arguments, run, execute, main.
 """
@@ -79,6 +84,10 @@ def add_plant_arguments(parser, default_duration=None, default_record=False):
                              "controller); with --compressor also the compressor")
     parser.add_argument("--compressor", action="store_true",
                         help="start the plant's compressor node (alone, without --machines)")
+    parser.add_argument("--hmi", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                        help="also start the hmi_bridge: the twin's topics on the Foxglove "
+                             "WebSocket protocol at PORT (default 8765) and the plant dashboard "
+                             "at http://<host>:8080/ (--set hmi:http_port=N to change)")
     parser.add_argument("--quiet", action="store_true", help="no live table")
 
 
@@ -127,7 +136,8 @@ def start_runner(args, config_path, plant, log_dir=None, record_dir=None):
                              print_table=not args.quiet, supply_model=args.supply_model,
                              grid_spacing=args.grid_spacing, log_dir=log_dir,
                              record_dir=record_dir, layout=args.layout,
-                             machines=parse_machines(args.machines), compressor=args.compressor)
+                             machines=parse_machines(args.machines), compressor=args.compressor,
+                             hmi_port=getattr(args, "hmi", None))
     except ValueError as error:
         fail(error)
     return runner
@@ -148,6 +158,9 @@ def execute(args, config_path, report_dir):
                           record_dir=record_dir)
     if record_dir is not None:
         print(f"recording to {runner.recording.bag_dir}", file=sys.stderr)
+    for spec in (s for s in runner.specs if s.kind == "hmi"):
+        print(f"HMI: Foxglove at ws://localhost:{spec.params['port']}, dashboard at "
+              f"http://localhost:{spec.params.get('http_port', 8080)}/", file=sys.stderr)
     try:
         runner.run()
     except PlantError as error:

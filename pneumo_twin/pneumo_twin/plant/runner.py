@@ -43,7 +43,8 @@ from pneumo_twin.plant.supervision import (REALTIME_NICE, STOP_TIMEOUT, PlantErr
 __all__ = ["PlantRunner", "SINGLE_PROCESS_DISTRIBUTION_RATE"]
 
 SINGLE_PROCESS_DISTRIBUTION_RATE = 250.0  # [Hz], see PlantRunner
-_STOP_ORDER = (("controller", "actuator", "machine"), ("distribution", "compressor"))
+_STOP_ORDER = (("controller", "actuator", "machine"), ("distribution", "compressor"), ("hmi",))
+OWN_PROCESS_KINDS = ("hmi",)     # nodes in a process of their own in both modes
 """Stopped producers first, so that the consumers receive the units' last cumulative masses."""
 
 
@@ -73,7 +74,7 @@ class PlantRunner:
     def __init__(self, plant, config_path, *, processes=False, cycles=None, duration=None,
                  settings=(), print_table=True, supply_model=None, grid_spacing=None,
                  log_dir=None, out=sys.stdout, record_dir=None, layout="composed",
-                 machines=None, compressor=False):
+                 machines=None, compressor=False, hmi_port=None):
         from pneumo_twin.plant.selection import monitored_plant, select_specs
 
         if not processes and layout == "nodes":
@@ -89,7 +90,8 @@ class PlantRunner:
         self.out = out
         self.specs = select_specs(plant_specs(plant, self.config_path, cycles=cycles or 0,
                                               settings=settings, supply_model=supply_model,
-                                              grid_spacing=grid_spacing, layout=layout),
+                                              grid_spacing=grid_spacing, layout=layout,
+                                              hmi_port=hmi_port),
                                   machines, compressor)
         self.monitor = Monitor(monitored_plant(plant, machines), print_table=print_table,
                                out=out)
@@ -113,14 +115,14 @@ class PlantRunner:
         self._stop.set()
 
     # processes
-    def _start_processes(self):
+    def _start_processes(self, kinds=None):
         from ament_index_python.packages import get_package_prefix
 
         from pneumo_twin.nodes.common import RECORDER_ENV
 
         lib = Path(get_package_prefix("pneumo_twin")) / "lib" / "pneumo_twin"
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        for spec in self.specs:
+        for spec in (s for s in self.specs if kinds is None or s.kind in kinds):
             args = [str(lib / spec.executable), "--ros-args", "-r", f"__node:={spec.name}"]
             for name, value in spec.params.items():
                 args += ["-p", f"{name}:={ros_value(value)}"]
@@ -179,7 +181,7 @@ class PlantRunner:
         classes = {"actuator": ActuatorNode, "distribution": DistributionNode,
                    "compressor": CompressorNode, "controller": CycleController,
                    "machine": build_machine}
-        for spec in self.specs:
+        for spec in (s for s in self.specs if s.kind not in OWN_PROCESS_KINDS):
             overrides = [Parameter(name, value=value) for name, value in spec.params.items()]
             built = classes[spec.kind](spec.name, context=context,
                                        parameter_overrides=overrides)
@@ -219,6 +221,7 @@ class PlantRunner:
                 self._wait_for_recorder()
             for node in self._all_nodes():
                 self.executor.add_node(node)
+            self._start_processes(OWN_PROCESS_KINDS)   # the hmi_bridge takes no time from them
 
     def _wait_for_recorder(self):
         """Hold the (not yet spun) nodes until the recorder matched their publishers."""
@@ -286,6 +289,8 @@ class PlantRunner:
         self.monitor.node = None
         self.executor.shutdown(timeout_sec=1.0)
         context.try_shutdown()
+        if not self.processes and self.children:     # the own-process nodes (hmi_bridge)
+            self._stop_processes()
         if self.recording is not None:    # after the last node: the bag holds all they sent
             self.recording.stop()
 

@@ -75,7 +75,7 @@ def select_specs(specs, machines=None, compressor=False):
     wanted = set(machines or ())
     return [s for s in specs
             if (s.kind in MACHINE_KINDS and s.machine in wanted)
-            or (compressor and s.kind == COMPRESSOR_KIND)]
+            or (compressor and s.kind in (COMPRESSOR_KIND, "hmi"))]
 
 
 def monitored_plant(plant, machines=None):

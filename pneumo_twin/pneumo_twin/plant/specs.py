@@ -35,7 +35,7 @@ class NodeSpec:
 
 
 def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
-                grid_spacing=None, layout="composed"):
+                grid_spacing=None, layout="composed", hmi_port=None):
     """The ``NodeSpec`` s of a plant (configuration order).
 
     Parameters
@@ -53,6 +53,9 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
         Supply overrides.
     layout : {"composed", "nodes"}
         See ``LAYOUTS``.
+    hmi_port : int, optional
+        Add the ``hmi_bridge`` (Foxglove WebSocket on this port, dashboard on its
+        ``http_port``).
 
     Raises
     ------
@@ -85,6 +88,8 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
                               dict(base, cycles=int(cycles)), machine.name))
     specs.append(NodeSpec("compressor", "compressor_node", "plant_compressor",
                           {"config": str(config_path)}))
+    if hmi_port is not None:
+        specs.append(NodeSpec("hmi", "hmi_bridge", "plant_hmi_bridge", {"port": int(hmi_port)}))
     units = {unit.name: machine.name for machine, unit in plant.units()}
     for target, name, value in settings:
         key = name
@@ -93,7 +98,7 @@ def plant_specs(plant, config_path, *, cycles=0, settings=(), supply_model=None,
             key = f"{target}.{name}"
         else:
             kinds = {"actuators": "actuator", "distribution": "distribution",
-                     "controller": "controller", "compressor": "compressor"}
+                     "controller": "controller", "compressor": "compressor", "hmi": "hmi"}
             kind = kinds.get(target)
             if layout == "composed" and kind in ("actuator", "distribution", "controller"):
                 kind = "machine"
