@@ -36,8 +36,8 @@ from pneumo_twin.bag.msgdef import MessageDefinitionError, import_message_type
 from pneumo_twin.hmi.channels import channel_spec
 from pneumo_twin.hmi.server import HmiServer
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (Diagnostics, NodeStartError, Param, declare_params,
-                                      node_main, range_check_callback)
+from pneumo_twin.nodes.common import (Diagnostics, NodeStartError, Param, TwinNode,
+                                      declare_params, node_main, range_check_callback)
 
 __all__ = ["HmiBridge", "PARAMS", "main"]
 
@@ -69,7 +69,7 @@ PARAMS = (
 )
 
 
-class HmiBridge(Node):
+class HmiBridge(TwinNode):
     """Foxglove WebSocket bridge of the twin (see the module docstring)."""
 
     def __init__(self, node_name="hmi_bridge", **kwargs):
