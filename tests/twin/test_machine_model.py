@@ -157,3 +157,12 @@ def test_line_coupling_needs_no_filter_and_converges_with_the_block(plant, units
                             for name, cycles in result.cycles.items()}
     for name, mass in masses[1e-3].items():
         assert mass == pytest.approx(masses[5e-4][name], rel=3e-3), name
+
+
+def test_filter_coupling_runs_and_conserves_mass(plant, units):
+    """The filter coupling holds one filtered p_s per unit (arrays through the lag)."""
+    result = simulate_machine(plant, plant.machines[0], duration=0.2, coupling="filter",
+                              units=units)
+    assert result.mass_balance_error == pytest.approx(0.0, abs=1e-12)
+    assert result.supply_pressure.shape[0] == len(units)
+    assert np.all(np.isfinite(result.supply_pressure))

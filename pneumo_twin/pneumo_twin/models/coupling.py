@@ -140,10 +140,11 @@ class SupplyFilter:
         self.temperature = (np.array(temperature, dtype=float) if np.ndim(temperature)
                             else float(temperature))
 
-    def update(self, pressure: float, temperature: float, dt: float) -> tuple[float, float]:
-        """Feed an input held over ``dt`` [s]; return the filtered ``(pressure, temperature)``."""
-        self.pressure = first_order_lag(self.pressure, float(pressure), dt, self.time_constant)
-        self.temperature = first_order_lag(self.temperature, float(temperature), dt,
+    def update(self, pressure, temperature, dt: float):
+        """Feed an input held over ``dt`` [s] (floats, or arrays of one value per unit);
+        return the filtered ``(pressure, temperature)``."""
+        self.pressure = first_order_lag(self.pressure, pressure, dt, self.time_constant)
+        self.temperature = first_order_lag(self.temperature, temperature, dt,
                                            self.time_constant)
         return self.pressure, self.temperature
 
