@@ -399,10 +399,11 @@ class SupplyNetwork:
         and the pipe's characteristic impedance Z = a / A there, so that the valve inlet sees
         ``p_s = p_w - Z q`` (``physics.components.line_coupled_supply_flow``)."""
         pressure, temperature = self.valve_inlet_state()
-        areas = np.array([math.pi / 4.0 * unit.supply_pipe.inner_diameter ** 2
-                          for unit in self._units])
+        if getattr(self, "_supply_pipe_areas", None) is None:
+            self._supply_pipe_areas = np.array([math.pi / 4.0 * unit.supply_pipe.inner_diameter
+                                                ** 2 for unit in self._units])
         speed = np.sqrt(HEAT_CAPACITY_RATIO * GAS_CONSTANT * temperature)
-        return pressure, temperature, speed / areas
+        return pressure, temperature, speed / self._supply_pipe_areas
 
     def vessel_state(self) -> tuple:
         """``(pressure [Pa], temperature [K], mass [kg])`` of the vessel."""

@@ -736,10 +736,14 @@ proportional_band, time_constant, subsonic_index
                 float(self._vf[v, _VF_MASS]))
 
     def stored_mass(self):
-        """Air mass in all pipes and volumes (reservoirs excluded) [kg]."""
+        """Air mass in all pipes and volumes (reservoirs excluded) [kg]: sum rho_i A dx."""
         self.build()
-        total = sum(self.pipe_mass(s["name"]) for s in self._pipes)
-        return total + float(np.sum(self._vf[self._vi != _VOL_RESERVOIR, _VF_MASS]))
+        if getattr(self, "_cell_volumes", None) is None:     # A dx of every cell [m^3]
+            self._cell_volumes = np.repeat(self._pf[:, _PF_AREA] * self._pf[:, _PF_DX],
+                                           np.diff(self._first))
+            self._stored_volumes = np.flatnonzero(self._vi != _VOL_RESERVOIR)
+        return (float(np.dot(self._cells[_C_RHO], self._cell_volumes))
+                + float(np.sum(self._vf[self._stored_volumes, _VF_MASS])))
 
     def reservoir_outflow_mass(self, name):
         """Mass a reservoir has delivered into the network since t = 0 [kg]."""
