@@ -27,8 +27,9 @@ grid of ``draw_sample_period`` (a lost message loses no mass), ``cycle_report`` 
 cycle; per machine ``distribution`` at ``distribution_state_rate``. No SupplyPressure: nothing
 crosses a process boundary between the units and their supply; p_s is in each ActuatorState.
 
-Real time: ``lag`` is the clock time at the end of a tick minus the model time reached,
-``tick_delay`` how much later than one period a tick started; either above ``lag_limit`` is an
+Real time: ``lag`` is the clock time at the end of a tick minus the model time reached, the
+part of a block the clock is into not counted (the model stops at block ends: 10 ms blocks
+with the ideal supply), ``tick_delay`` how much later than one period a tick started; either above ``lag_limit`` is an
 overrun, reported at WARN on ``/diagnostics`` with how far behind the machine runs. A machine
 that falls behind (a busy host) computes the missed blocks at the next ticks: no block, cycle or
 mass is skipped, only published late.
@@ -396,7 +397,11 @@ class MachineNode(TwinNode):
         if model_time >= self._due["distribution"]:
             self.publish_state()
             self._due["distribution"] = model_time + self.distribution_period * 0.999
-        lag = self.clock.now() - model_time
+        # Lag: the clock at the end of the tick minus the model time it reached, not counting
+        # the part of a block the clock is into (the model can only stop at block ends): the
+        # tick's own time plus the whole blocks still owed.
+        owed = math.floor((start - model_time) / self.live.block + 1e-9) * self.live.block
+        lag = self.clock.now() - start + max(owed, 0.0)
         self._cpu["publishing"] += time.thread_time() - published
         if self.stats.record(start, lag) and self._counting:
             if self.stats.overruns == 1 or start - self._last_warned > self.diagnostics_period:
