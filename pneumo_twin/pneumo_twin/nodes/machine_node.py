@@ -29,10 +29,11 @@ crosses a process boundary between the units and their supply; p_s is in each Ac
 
 Real time: ``lag`` is the clock time at the end of a tick minus the model time reached, the
 part of a block the clock is into not counted (the model stops at block ends: 10 ms blocks
-with the ideal supply), ``tick_delay`` how much later than one period a tick started; either above ``lag_limit`` is an
-overrun, reported at WARN on ``/diagnostics`` with how far behind the machine runs. A machine
-that falls behind (a busy host) computes the missed blocks at the next ticks: no block, cycle or
-mass is skipped, only published late.
+with the ideal supply), ``tick_delay`` how much later than one period a tick started; either
+above ``lag_limit`` is an overrun, reported at WARN on ``/diagnostics`` with how far behind
+the machine runs. A machine that falls behind (a busy host) computes the missed blocks at the
+next ticks, at most ``max_catch_up`` per tick: no block, cycle or mass is skipped, only
+published late.
 
 Offers: MachineNode, UnitNode, PARAMS, build_machine, main.
 """
