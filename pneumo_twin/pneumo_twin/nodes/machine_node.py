@@ -299,7 +299,7 @@ class MachineNode(TwinNode):
         self._count_from = (float(values["start_delay"]) if values["controller"] == "work_cycle"
                             else math.inf)
         self._counting = False
-        self._due = {"state": 0.0, "draw": 0.0, "distribution": 0.0}
+        self._due = {"distribution": 0.0}
         self._error = None
         self._cpu = {"integration": 0.0, "publishing": 0.0}   # main-thread CPU [s]
         self.units = [UnitNode(self, j, unit,
@@ -307,6 +307,8 @@ class MachineNode(TwinNode):
                                context=context)
                       for j, unit in enumerate(units)]
         for unit in self.units:
+            phase = unit.index / len(self.units)
+            unit.due = {"state": phase * self.state_period, "draw": phase * self.draw_period}
             name = f"{unit.unit.name}.drop_every_n_draw"
             self.declare_parameter(name, 0)
             unit.drop_every = int(self.get_parameter(name).value)
@@ -387,14 +389,15 @@ class MachineNode(TwinNode):
                 self.controller.publish_switches(unit.index, output.switches)
             unit.take(output)
         model_time = self.live.time
-        if model_time >= self._due["state"]:
-            for unit in self.units:
+        # Each unit publishes at its own phase of the period (unit j at j / N of it), so that
+        # the machine's messages spread over the ticks instead of coming all in one.
+        for unit in self.units:
+            if model_time >= unit.due["state"]:
                 unit.publish_state()
-            self._due["state"] = model_time + self.state_period * 0.999
-        if model_time >= self._due["draw"]:
-            for unit in self.units:
+                unit.due["state"] = _next_due(unit.due["state"], model_time, self.state_period)
+            if model_time >= unit.due["draw"]:
                 unit.publish_draw()
-            self._due["draw"] = model_time + self.draw_period * 0.999
+                unit.due["draw"] = _next_due(unit.due["draw"], model_time, self.draw_period)
         if model_time >= self._due["distribution"]:
             self.publish_state()
             self._due["distribution"] = model_time + self.distribution_period * 0.999
@@ -483,6 +486,13 @@ class MachineNode(TwinNode):
             node.diagnostics.publish()
         if timeout > 0:
             wait_for_delivery(self.nodes, timeout)
+
+
+def _next_due(due, now, period):
+    """The next publication time [s] of a periodic output last due at ``due`` and published at
+    ``now``: one period on, or one period after ``now`` when the machine fell behind."""
+    following = due + period
+    return following if following > now else now + period * 0.999
 
 
 def build_machine(node_name: str = "machine_node", *, context=None,
