@@ -22,7 +22,6 @@ write_metadata, read_metadata
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -298,11 +297,9 @@ def write_metadata(bag_dir, metadata):
     pathlib.Path
         The written file.
     """
-    path = Path(bag_dir) / METADATA_FILE
-    tmp = path.with_suffix(".yaml.tmp")
-    tmp.write_text(metadata.to_yaml(), encoding="utf-8")
-    os.replace(tmp, path)
-    return path
+    from pneumo_twin.files import atomic_write_text
+
+    return atomic_write_text(Path(bag_dir) / METADATA_FILE, metadata.to_yaml())
 
 
 def read_metadata(bag_dir):

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
+
+from pneumo_twin.files import atomic_write
 
 __all__ = ["report_data", "write_report", "published_totals"]
 
@@ -30,19 +30,6 @@ def published_totals(monitor):
                 topic = key[len(PUBLISHED_PREFIX):]
                 totals[topic] = totals.get(topic, 0) + (_int(value) or 0)
     return totals
-
-
-def _atomic_write(path, write):
-    """Write ``path`` through a temporary file in the same folder, then rename it."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _clean(value):
@@ -127,7 +114,7 @@ def write_report(runner, directory, plots=True):
         names = _write_plots(data, directory)
     data["plots"] = names
     path = directory / "report.json"
-    _atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=1)))
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=1)))
     return path
 
 
@@ -155,7 +142,7 @@ def _write_plots(data, directory):
     if len(units) <= LEGEND_UNITS:
         ax.legend(fontsize=8)
     fig.tight_layout()
-    _atomic_write(directory / "energy_per_cycle.png",
+    atomic_write(directory / "energy_per_cycle.png",
                   lambda tmp: fig.savefig(tmp, format="png", dpi=100))
     plt.close(fig)
     written.append("energy_per_cycle.png")
@@ -186,7 +173,7 @@ def _write_plots(data, directory):
     if len(supply) <= LEGEND_UNITS:
         ax.legend(fontsize=8)
     fig.tight_layout()
-    _atomic_write(directory / "supply_pressure.png",
+    atomic_write(directory / "supply_pressure.png",
                   lambda tmp: fig.savefig(tmp, format="png", dpi=100))
     plt.close(fig)
     written.append("supply_pressure.png")
