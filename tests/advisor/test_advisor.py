@@ -177,19 +177,15 @@ def test_impossible_rules_and_stalled_units_get_a_message_each(tmp_path, capsys)
     def heavy(plant):
         units = plant["machines"][0]["units"]
         units[2]["load"]["forces"][0]["force"] = 220.0   # margin 1.1 at p_s
-        units[1]["load"]["moving_mass"] = 40.0            # 392 N > 257 N: cannot lift it
     path = _plant_file(tmp_path, heavy)
-    code, out, err = _run([str(path), "--max-slowdown", "0", "--unit", "machine_1/unit_b",
-                           "--unit", "machine_1/unit_c", "--no-figures", "--workers", "1",
+    code, out, err = _run([str(path), "--max-slowdown", "0", "--unit", "machine_1/unit_c",
+                           "--no-figures", "--workers", "1",
                            "--cache-dir", str(tmp_path / "cache"),
                            "--output", str(tmp_path / "out")], capsys)
     assert code == 0, err
     assert "Traceback" not in out + err
-    assert re.search(r"machine_1/unit_b \(case B\): cannot reach its forward end-stop at the "
-                     r"configured p_s = 6\.250 bar abs", out)
     document = json.loads((tmp_path / "out" / "advice.json").read_text())
-    unit_b, unit_c = document["units"]
-    assert unit_b["problem"] and unit_b["rows"] == []
+    unit_c, = document["units"]
     rows = {row["measure"]: row for row in unit_c["rows"]}
     assert rows["supply_pressure"]["status"] == "infeasible"
     assert "forward force margin at 6.250 bar abs is 1.1" in rows["supply_pressure"]["reason"]
@@ -198,6 +194,19 @@ def test_impossible_rules_and_stalled_units_get_a_message_each(tmp_path, capsys)
         assert row["saving_per_cycle_J"] == 0.0 or row["measure"] in ("tubes", "dwell",
                                                                       "combined")
         assert row["saving_per_cycle_J"] >= 0.0
+
+    # A unit that cannot reach its end-stop at the configured p_s at all: the plant loader
+    # refuses it, in one line naming the unit and why (nothing to advise on)
+    def stalled(plant):
+        plant["machines"][0]["units"][1]["load"]["moving_mass"] = 40.0   # 392 N > 257 N
+    (tmp_path / "stalled").mkdir()
+    path = _plant_file(tmp_path / "stalled", stalled)
+    code, out, err = _run([str(path), "--unit", "machine_1/unit_b", "--no-figures",
+                           "--workers", "1", "--cache-dir", str(tmp_path / "cache"),
+                           "--output", str(tmp_path / "out_stalled")], capsys)
+    assert code == 2 and "Traceback" not in out + err
+    assert re.search(r"unit 'unit_b' resists the forward stroke with 397\.3 N .* the piston "
+                     r"cannot move", err), err
 
 
 @pytest.mark.slow

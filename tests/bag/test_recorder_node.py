@@ -70,13 +70,14 @@ def test_selects_pneumo_msgs_listed_and_regex_topics(tmp_path, ros_executor, ros
 
 
 def test_parameter_ranges_are_enforced(tmp_path, ros_executor):
-    from rclpy.exceptions import ParameterException
+    """A bad parameter is one line naming it (NodeStartError, which node_main prints)."""
+    from pneumo_twin.nodes.common import NodeStartError
 
-    with pytest.raises(ParameterException):
+    with pytest.raises(NodeStartError, match=r"^parameter flush_period_s = 1\.5: must be in"):
         _recorder(ros_executor, output=str(tmp_path / "a"), flush_period_s=1.5)
-    with pytest.raises(ValueError, match="include_regex"):
+    with pytest.raises(NodeStartError, match="include_regex"):
         _recorder(ros_executor, output=str(tmp_path / "b"), include_regex="(")
     (tmp_path / "c").mkdir()
     (tmp_path / "c" / "x").write_text("")
-    with pytest.raises(FileExistsError):
+    with pytest.raises(NodeStartError, match=str(tmp_path / "c")):
         _recorder(ros_executor, output=str(tmp_path / "c"))

@@ -133,7 +133,7 @@ class LivePlant:
         self.runner.stop()
 
 
-@pytest.fixture(scope="package")
+@pytest.fixture(scope="module")
 def live_plant(tmp_path_factory):
     plant = LivePlant(tmp_path_factory.mktemp("hmi-plant"))
     try:

@@ -329,7 +329,7 @@ def case_unit(base: ActuationUnit, cycle: CaseCycle) -> ActuationUnit:
                                       base.directional_valve.sonic_conductance)
     orifice = dataclasses.replace(base.throttle_beta.orifice, sonic_conductance=conductance)
     throttle = dataclasses.replace(base.throttle_beta, orifice=orifice)
-    return dataclasses.replace(base, name=f"{base.name}:{cycle.label}", work_cycle=work_cycle,
+    return dataclasses.replace(base, name=f"{base.name}_{cycle.label}", work_cycle=work_cycle,
                                throttle_beta=throttle)
 
 
