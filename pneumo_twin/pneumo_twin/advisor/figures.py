@@ -6,28 +6,9 @@ E_c per cycle against its cycle time over p_s). Each writes one PNG and returns 
 
 from __future__ import annotations
 
-from pathlib import Path
+from pneumo_twin.studies.figures import _pyplot, _save  # the studies' Agg set-up, 120 dpi
 
 __all__ = ["energy_bar_figure", "tradeoff_figure"]
-
-_DPI = 120
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path):
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=_DPI)
-    _pyplot().close(fig)
-    return path
 
 
 def energy_bar_figure(advice, path):
