@@ -37,7 +37,7 @@ import time
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 
-from pneumo_msgs.msg import ActuatorState, CycleReport, SupplyDraw, SupplyPressure, ValveCommand
+from pneumo_msgs.msg import SupplyPressure, ValveCommand
 from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
 from pneumo_twin.models.coupling import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
                                          SupplyFilter, initial_supply_state)
@@ -47,9 +47,9 @@ from pneumo_twin.models.throttle_target import resolve_unit
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, draw_message, phase_of,
-                                             report_message, state_message)
-from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, PLANT_PARAMS,
+from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, create_unit_publishers, draw_message,
+                                             phase_of, report_message, state_message)
+from pneumo_twin.nodes.common import (Diagnostics, ModelClock, PLANT_PARAMS,
                                       Param, PublisherLiveness, TwinNode, declare_params,
                                       load_plant_selection, node_main, range_check_callback)
 
@@ -151,16 +151,8 @@ class ActuatorNode(TwinNode):
         self._cycling = False
 
         machine, unit = self.machine.name, self.unit.name
-        counted = {"publisher_class": CountingPublisher}  # published:<topic> in diagnostics
-        self.state_pub = self.create_publisher(ActuatorState,
-                                               interface.state_topic(machine, unit),
-                                               interface.STATE_QOS, **counted)
-        self.draw_pub = self.create_publisher(SupplyDraw,
-                                              interface.supply_draw_topic(machine, unit),
-                                              interface.DRAW_QOS, **counted)
-        self.report_pub = self.create_publisher(CycleReport,
-                                                interface.cycle_report_topic(machine, unit),
-                                                interface.REPORT_QOS, **counted)
+        self.state_pub, self.draw_pub, self.report_pub = create_unit_publishers(self, machine,
+                                                                                unit)
         self.command_sub = self.create_subscription(
             ValveCommand, interface.valve_command_topic(machine, unit), self.on_command,
             interface.COMMAND_QOS)

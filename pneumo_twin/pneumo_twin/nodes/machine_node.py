@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 import time
 
-from pneumo_msgs.msg import ActuatorState, CycleReport, DistributionState, SupplyDraw, ValveCommand
+from pneumo_msgs.msg import DistributionState, ValveCommand
 from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models.coupling import COUPLINGS, DEFAULT_COUPLING, DEFAULT_GRID_SPACING
 from pneumo_twin.models.cycle_energy import energy_reference
@@ -56,8 +56,8 @@ from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock
                                       PLANT_PARAMS, Param, TwinNode, declare_params,
                                       load_plant_selection, node_main, range_check_callback,
                                       wait_for_delivery)
-from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, draw_message, phase_of,
-                                             report_message, state_message)
+from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, create_unit_publishers, draw_message,
+                                             phase_of, report_message, state_message)
 
 __all__ = ["MachineNode", "UnitNode", "PARAMS", "build_machine", "main"]
 
@@ -131,17 +131,8 @@ class UnitNode(TwinNode):
         self.draw_messages = 0
         self.draw_dropped = 0
         self.cycles = 0
-        counted = {"publisher_class": CountingPublisher}
         m, u = machine.name, unit.name
-        self.state_pub = self.create_publisher(ActuatorState,
-                                               interface.state_topic(m, u),
-                                               interface.STATE_QOS, **counted)
-        self.draw_pub = self.create_publisher(SupplyDraw,
-                                              interface.supply_draw_topic(m, u),
-                                              interface.DRAW_QOS, **counted)
-        self.report_pub = self.create_publisher(CycleReport,
-                                                interface.cycle_report_topic(m, u),
-                                                interface.REPORT_QOS, **counted)
+        self.state_pub, self.draw_pub, self.report_pub = create_unit_publishers(self, m, u)
         if self.live.controller_kind == "stamped":
             self.command_sub = self.create_subscription(
                 ValveCommand, interface.valve_command_topic(m, u), self.on_command,

@@ -4,7 +4,8 @@ Shared by the unit's node in its own process (``actuator_node``) and in a machin
 (``machine_node``), so that both publish the same fields the same way. Pure message mapping:
 the figures come from the models (``models/cycle_energy.py`` for the energy of a cycle).
 
-Offers: EVENT_PHASE, phase_of, state_message, draw_message, report_message.
+Offers: EVENT_PHASE, phase_of, state_message, draw_message, report_message,
+create_unit_publishers.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from pneumo_msgs.msg import ActuatorState, CycleReport, SupplyDraw, ValveCommand
 from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS
 from pneumo_twin.models.cycle_energy import cycle_energy_figures
 
-__all__ = ["EVENT_PHASE", "phase_of", "state_message", "draw_message", "report_message"]
+__all__ = ["EVENT_PHASE", "phase_of", "state_message", "draw_message", "report_message",
+           "create_unit_publishers"]
 
 EVENT_PHASE = {"front_contact": ActuatorState.PHASE_DWELL,
                "rear_contact": ActuatorState.PHASE_STOP,
@@ -25,6 +27,21 @@ EVENT_PHASE = {"front_contact": ActuatorState.PHASE_DWELL,
 
 _FLOWS = [SAMPLE_COLUMNS.index(name) for name in (
     "valve_flow_alpha", "valve_flow_beta", "throttle_flow_alpha", "throttle_flow_beta")]
+
+
+def create_unit_publishers(node, machine, unit):
+    """``(state, draw, report)`` publishers of a unit's topics on ``node`` (interface QoS),
+    counting what they publish (``published:<topic>`` in the diagnostics)."""
+    from pneumo_twin.nodes import interface
+    from pneumo_twin.nodes.common import CountingPublisher
+
+    counted = {"publisher_class": CountingPublisher}
+    return (node.create_publisher(ActuatorState, interface.state_topic(machine, unit),
+                                  interface.STATE_QOS, **counted),
+            node.create_publisher(SupplyDraw, interface.supply_draw_topic(machine, unit),
+                                  interface.DRAW_QOS, **counted),
+            node.create_publisher(CycleReport, interface.cycle_report_topic(machine, unit),
+                                  interface.REPORT_QOS, **counted))
 
 
 def phase_of(command, contact):
