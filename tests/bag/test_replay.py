@@ -13,8 +13,8 @@ from bagtools import DISCOVERY_TIMEOUT, wait_until
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
 
 GAPS_MS = [40, 80, 40, 120, 60, 40, 100, 40, 80, 40, 60, 40, 120, 40, 60]
-TOLERANCE_S = 0.05  # any single arrival [s]: scheduling hiccups on a busy 2-core machine
-TYPICAL_S = 0.005  # median inter-arrival error [s]
+TOLERANCE_S = 0.05  # any single message [s]: scheduling hiccups on a busy 2-core machine
+TYPICAL_S = 0.005  # median gap error [s]
 
 
 @pytest.fixture
@@ -53,8 +53,9 @@ def test_replay_keeps_order_and_timing(replay_bag, rate, ros_node, ros_spin, ros
     for name in ("a", "b"):
         subscriptions.append(ros_node.create_subscription(
             ValveCommand, f"{prefix}/{name}",
-            lambda msg, name=name: received.append((time.monotonic(), name, msg.cycle_index,
-                                                    msg.unit, msg.command)), qos))
+            lambda msg, info, name=name: received.append(
+                (info["source_timestamp"] / 1e9, name, msg.cycle_index, msg.unit, msg.command,
+                 time.monotonic())), qos))
     cmd = [sys.executable, "-m", "pneumo_twin.commands.replay", str(replay_bag),
            "--rate", str(rate), "--wait-for-subscribers", "1", "--timeout",
            str(DISCOVERY_TIMEOUT), "--remap", f"/a/valve_command:={prefix}/a",
@@ -85,8 +86,12 @@ def test_replay_keeps_order_and_timing(replay_bag, rate, ros_node, ros_spin, ros
     assert [r[1] for r in received] == ["a" if k % 2 == 0 else "b" for k in range(expected)]
     assert [(r[3], r[4]) for r in received] == [
         ("unit_a" if k % 2 == 0 else "unit_b", k % 2) for k in range(expected)]
-    # Timing: each arrival within TOLERANCE_S of its schedule (the original offsets / rate,
-    # from the first arrival), and the typical inter-arrival error within a few ms.
+    # Timing of what the replay controls: each message's DDS source timestamp (taken by the
+    # replay's writer when it published) within TOLERANCE_S of its schedule (the original offsets
+    # / rate, from the first message), and the typical gap error within a few ms. Arrival times
+    # add this process's own scheduling and a reliable repair after a lost first sample (seen on
+    # a loaded CI machine: the first 11 messages arrived together 0.32 s late); they are not the
+    # replay's timing.
     gaps = [b[0] - a[0] for a, b in zip(received, received[1:])]
     want = [g / 1000 / rate for g in GAPS_MS]
     schedule = [sum(want[:k]) for k in range(expected)]
