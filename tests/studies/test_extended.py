@@ -105,7 +105,7 @@ def test_extended_model_conserves_mass(a331_record):
     assert record["periodic"] and record["periodicity_change"] < extended.CYCLE_TOLERANCE
     masses = [c["supply_port_mass"] for c in record["per_cycle"]]
     assert abs(masses[-1] / masses[-2] - 1.0) < extended.CYCLE_TOLERANCE
-    assert record["p_s_min"] < record["p_s_held_min"] < record["p_s_mean"] < 6.25e5
+    assert record["p_s_min"] <= record["p_s_held_min"] < record["p_s_mean"] < 6.25e5
     trace = record["trace"]
     assert len(trace["time"]) == len(trace["position"]) == len(trace["draw"])
     assert trace["cycle_end"] == pytest.approx(

@@ -542,7 +542,8 @@ class ActuationUnitModel:
                 supply_pressure: float, supply_temperature: float,
                 output_interval: float | None = None, external_force: float = 0.0,
                 supply_impedance: float = 0.0,
-                return_supply_pressure: float | None = None) -> BlockResult:
+                return_supply_pressure: float | None = None,
+                supply_pressure_end: float | None = None) -> BlockResult:
         """Advance the model by one block with the given inputs.
 
         Parameters
@@ -573,6 +574,12 @@ class ActuationUnitModel:
             as with a second, ideal regulator feeding the return stroke. Only the supplied
             side sees the valve inlet, so this is a per-side supply pressure; it switches
             exactly with the command. None: ``supply_pressure`` for both sides.
+        supply_pressure_end : float, optional
+            Supply (or wave) pressure at the block end, absolute [Pa]: the pressure varies
+            linearly from ``supply_pressure`` at the block start to this value (a first-order
+            hold; the integrator treats the time dependence, non-autonomous Rosenbrock form, and
+            stops at the block end). A block that starts where the previous ramp ended
+            continues without restarting the step size. None: held over the block.
 
         Returns
         -------
@@ -592,6 +599,12 @@ class ActuationUnitModel:
         require_positive("supply_temperature", supply_temperature, "K")
         if return_supply_pressure is not None:
             require_positive("return_supply_pressure", return_supply_pressure, "Pa")
+        ramped = supply_pressure_end is not None
+        if ramped:
+            require_positive("supply_pressure_end", supply_pressure_end, "Pa")
+            if return_supply_pressure is not None:
+                raise DomainError("supply_pressure_end", supply_pressure_end,
+                                  "None with a return_supply_pressure (held per side)")
         side_pressures = (supply_pressure, supply_pressure if return_supply_pressure is None
                           else float(return_supply_pressure))
         controller = None if _is_command_value(valve_command) else valve_command
@@ -621,12 +634,33 @@ class ActuationUnitModel:
                     controller.rewind(start_time)
                     command = controller.command(start_time)
             self._scalars[kernel.C_STALE] = 1.0
-            self._scalars[kernel.C_RESTART] = 1.0
+            # A ramp that starts where the last one ended, with temperature and impedance
+            # moved a little at the block boundary, keeps its step size (the error control
+            # rejects a step that does not fit); a jump of the pressure or command restarts.
+            continues = (ramped and side_pressures == self._side_pressures
+                         and (controller is not None or command == inputs[0]))
+            if not continues:
+                self._scalars[kernel.C_RESTART] = 1.0
             self._side_pressures = side_pressures
             inputs[kernel.I_SUPPLY_PRESSURE] = side_pressures[0 if command > 0.0 else 1]
             inputs[kernel.I_SUPPLY_TEMPERATURE] = supply_temperature
             inputs[kernel.I_EXTERNAL_FORCE] = external_force
             inputs[kernel.I_SUPPLY_IMPEDANCE] = supply_impedance
+        rate = ((float(supply_pressure_end) - supply_pressure) / duration
+                if ramped and duration > 0.0 else 0.0)
+        if rate != inputs[kernel.I_SUPPLY_PRESSURE_RATE] or rate != 0.0:
+            if self._scalars[kernel.C_TIME] > start_time:    # stepped beyond on the old ramp
+                kernel.rewind(self._vectors, self._scalars, self._mode, self._mode_dense,
+                              start_time)
+                self._pending_events = [event for event in self._pending_events
+                                        if event.time <= start_time]
+                if controller is not None:
+                    controller.rewind(start_time)
+                    command = controller.command(start_time)
+            inputs[kernel.I_SUPPLY_PRESSURE_RATE] = rate
+            inputs[kernel.I_RAMP_TIME] = start_time
+            inputs[kernel.I_RAMP_PRESSURE] = supply_pressure
+            inputs[kernel.I_SUPPLY_PRESSURE] = supply_pressure
         if command != inputs[0]:
             self._switch(command)
         written = 0
@@ -643,6 +677,8 @@ class ActuationUnitModel:
                         f"switch at t = {switch_time:.9g} s, not after t = {now:.9g} s")
             else:
                 switch_time = math.inf
+            if ramped:      # the next block's ramp differs: step to the block end, not beyond
+                switch_time = min(switch_time, end_time)
             status, self._sample_index, count = kernel.advance_kernel(
                 self._vectors, self._scalars, self._mode, self._mode_dense, self.parameters,
                 self.windows, inputs, self._scales_array, end_time, switch_time,
@@ -664,6 +700,8 @@ class ActuationUnitModel:
             self._record_event(kind)
             if controller is not None:
                 controller.on_event(kind, self._scalars[kernel.C_TIME])
+        if ramped:
+            self._side_pressures = (float(supply_pressure_end),) * 2
         self._public_time = end_time
         self._fresh = False
         events = tuple(event for event in self._pending_events if event.time <= end_time)

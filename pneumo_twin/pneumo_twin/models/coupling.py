@@ -7,13 +7,20 @@ the block, so the supply delivers exactly the mass the units drew). ``h`` is a w
 supply time steps. Two ways to hold the supply (``COUPLINGS``):
 
 ``line`` (transmission-line coupling, as fluid-power co-simulation couples components through
-their lines): a unit holds its supply pipe's *wave pressure* p_w (the pipe-end pressure at zero
+their lines): a unit sees its supply pipe's *wave pressure* p_w (the pipe-end pressure at zero
 draw, the wave arriving along the pipe) and the pipe's characteristic impedance Z = a / A, and
 its valve inlet sees ``p_s = p_w - Z q``, solved with the supply-way flow q inside every
 right-hand side (:func:`~pneumo_twin.physics.components.line_coupled_supply_flow`). The unit's
-own draw lowers its p_s at once, as the expansion wave it sends up the pipe does; what it holds
+own draw lowers its p_s at once, as the expansion wave it sends up the pipe does; what it takes
 from the network is the incoming wave only, which its own draw does not change to first order.
-So the coupling is stable at any block length, and the block is a delay of the incoming wave.
+Over a block the unit sees p_w as a first-order hold delayed by one block: linear from the
+network's value at the start of the previous block to its value at the start of this one
+(``ActuationUnitModel.advance(..., supply_pressure_end=...)``), so p_w is continuous and the
+unit's integrator runs on across blocks without restarting; temperature and Z are held per
+block. The coupling is stable at any block length, and the block is a delay of the incoming
+wave. Held (zero-order) p_w over 1 ms blocks, the former scheme, amplified the supply pipes'
+acoustic ringing and restarted the unit's step size at every block (``docs/extended.md``,
+block study).
 
 ``filter``: a unit holds the valve-inlet pressure itself, through a first-order low-pass filter
 (``SupplyFilter``). Without the filter this explicit coupling is unstable (the pipe end answers
@@ -26,7 +33,7 @@ Measured figures (block length, grid, filter against line): ``docs/extended.md``
 ``docs/interface.md``.
 
 Offers: COUPLINGS, DEFAULT_COUPLING, DEFAULT_COUPLING_INTERVAL, DEFAULT_LINE_COUPLING_INTERVAL,
-line_coupling_interval, DEFAULT_SUPPLY_FILTER_TIME, DEFAULT_GRID_SPACING, MAX_WAVE_SPEED,
+LINE_BLOCK_CELLS, line_coupling_interval, DEFAULT_SUPPLY_FILTER_TIME, DEFAULT_GRID_SPACING, MAX_WAVE_SPEED,
 supply_time_step, SupplyFilter, initial_supply_state.
 """
 
@@ -41,7 +48,7 @@ from pneumo_twin.models.parameters import Ambient, Machine
 from pneumo_twin.physics.lag import first_order_lag
 
 __all__ = ["COUPLINGS", "DEFAULT_COUPLING", "DEFAULT_COUPLING_INTERVAL",
-           "DEFAULT_LINE_COUPLING_INTERVAL", "line_coupling_interval",
+           "DEFAULT_LINE_COUPLING_INTERVAL", "LINE_BLOCK_CELLS", "line_coupling_interval",
            "DEFAULT_SUPPLY_FILTER_TIME", "DEFAULT_GRID_SPACING", "MAX_WAVE_SPEED",
            "supply_time_step", "SupplyFilter", "initial_supply_state"]
 
@@ -56,22 +63,43 @@ across its transport delay)."""
 
 DEFAULT_COUPLING = "line"
 
-DEFAULT_LINE_COUPLING_INTERVAL = 1e-3
-"""Longest coupling block of the line coupling [s]: the wave pressure is held over a block, so
-the block is a delay; on the default plant per-cycle masses at 1 ms are within 0.15 % of
-0.5 ms (2 ms: up to 1.1 %). See ``line_coupling_interval``."""
+DEFAULT_LINE_COUPLING_INTERVAL = 5e-4
+"""Longest coupling block of the line coupling [s]: the wave pressure reaches the units one
+block late (first-order hold), so the block is a delay; see ``line_coupling_interval`` and the
+block study in ``docs/extended.md``."""
+
+LINE_BLOCK_CELLS = 7
+"""Longest line-coupling block in supply-grid transits, ``LINE_BLOCK_CELLS * dx / MAX_WAVE_SPEED``
+(0.5 ms on the 40 mm live grid, 0.125 ms on the paper's 10 mm).
+
+Why: the network reflects the wave arriving at a pipe end at once, while the unit answers the
+wave of one block earlier, so the end's reflection is ``1 - 2 beta exp(-i omega h)`` with
+``beta = Z G / (1 + Z G)`` (G the unit's linearised conductance): above 1 in magnitude near
+``omega h = pi``. Frequencies the grid resolves (up to about ``a / (8 dx)``) must stay below
+``1 / (2 h)``, or the coupling pumps the pipes' acoustic ringing."""
 
 
-def line_coupling_interval(machine: Machine) -> float:
-    """Default block of the line coupling [s]: ``DEFAULT_LINE_COUPLING_INTERVAL``, shortened to
-    the one-way wave transit ``L / MAX_WAVE_SPEED`` of the shortest supply pipe.
+def line_coupling_interval(machine: Machine,
+                           grid_spacing: float | None = None) -> float:
+    """Default block of the line coupling [s].
 
-    The held wave pressure must not lag the pipe's own reflections: a 0.1 m pipe (0.3 ms
-    transit) coupled in 1 ms blocks gives 3.7 % too much air per cycle against the constant
-    p_s it should approach, 0.03 % in 0.18 ms blocks.
+    ``DEFAULT_LINE_COUPLING_INTERVAL``, shortened to ``LINE_BLOCK_CELLS`` grid transits
+    (``grid_spacing``, default ``DEFAULT_GRID_SPACING``) and to the one-way wave transit
+    ``L / MAX_WAVE_SPEED`` of the shortest supply pipe (the delayed wave must not lag the
+    pipe's own reflections).
+
+    Parameters
+    ----------
+    machine : Machine
+    grid_spacing : float, optional
+        Supply pipe cell width [m], > 0.
     """
     interval = DEFAULT_LINE_COUPLING_INTERVAL
     if machine.supply_model == "extended":
+        spacing = DEFAULT_GRID_SPACING if grid_spacing is None else float(grid_spacing)
+        if not (math.isfinite(spacing) and spacing > 0):
+            raise DomainError("grid_spacing", spacing, "> 0 m")
+        interval = min(interval, LINE_BLOCK_CELLS * spacing / MAX_WAVE_SPEED)
         pipes = [unit.supply_pipe.length for unit in machine.units if unit.supply_pipe]
         if pipes:
             interval = min(interval, min(pipes) / MAX_WAVE_SPEED)

@@ -193,7 +193,8 @@ class MachineCoSimulation:
         if coupling not in COUPLINGS:
             raise DomainError("coupling", coupling, "one of " + ", ".join(COUPLINGS))
         if coupling_interval is None:
-            coupling_interval = line_coupling_interval(machine) if coupling == "line" \
+            coupling_interval = line_coupling_interval(machine, grid_spacing) \
+                if coupling == "line" \
                 else DEFAULT_COUPLING_INTERVAL
         if not (math.isfinite(coupling_interval) and coupling_interval > 0):
             raise DomainError("coupling_interval", coupling_interval, "> 0 s")
@@ -254,6 +255,7 @@ class MachineCoSimulation:
         self._history_pressure = [self._pressure.copy()]
         self._blocks = 0
         self._last_supply_block = None
+        self._previous_wave = None
 
     @property
     def time(self) -> float:
@@ -290,8 +292,13 @@ class MachineCoSimulation:
         line = self.coupling == "line"
         held_impedance = np.zeros(len(self.models))
         for _ in range(blocks):
-            if line:    # the pipes' incoming waves, p_s = p_w - Z q
-                pressure, temperature, impedance = self.supply.line_coupling_state()
+            end_pressure = None
+            if line:    # the pipes' incoming waves, p_s = p_w - Z q, p_w ramped over the block
+                wave, temperature, impedance = self.supply.line_coupling_state()
+                wave = np.array(wave, dtype=float)
+                previous = self._previous_wave if self._previous_wave is not None else wave
+                pressure, end_pressure = previous, wave
+                self._previous_wave = wave
             else:       # the filtered valve-inlet pressure, held
                 pressure, temperature, impedance = (self._pressure, self._temperature,
                                                     held_impedance)
@@ -300,7 +307,9 @@ class MachineCoSimulation:
                 block = model.advance(interval, controller, float(pressure[j]),
                                       float(temperature[j]),
                                       supply_impedance=float(impedance[j]),
-                                      output_interval=self.output_interval)
+                                      output_interval=self.output_interval,
+                                      supply_pressure_end=(None if end_pressure is None
+                                                           else float(end_pressure[j])))
                 draws[j] = (block.totals_end.supply_mass - block.totals_start.supply_mass) \
                     / interval
                 completed = tracker.feed(block.events) if block.events else ()

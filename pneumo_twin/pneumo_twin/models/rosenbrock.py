@@ -26,7 +26,8 @@ import math
 import numpy as np
 from numba import njit
 
-from pneumo_twin.models.unit_rhs import (I_VALVE_COMMAND, M_CONTACT, N_CORE, N_QUADRATURE, N_STATE,
+from pneumo_twin.models.unit_rhs import (I_RAMP_PRESSURE, I_RAMP_TIME, I_SUPPLY_PRESSURE,
+                                         I_SUPPLY_PRESSURE_RATE, I_VALVE_COMMAND, M_CONTACT, N_CORE, N_QUADRATURE, N_STATE,
                                          P_COULOMB_FRICTION, P_MAX_STEP, P_RELATIVE_TOLERANCE,
                                          P_STROKE, S_ENERGY_CHAMBER_ALPHA, S_ENERGY_CHAMBER_BETA,
                                          S_ENERGY_PIPE_ALPHA, S_ENERGY_PIPE_BETA,
@@ -238,9 +239,45 @@ def _new_workspace():
 
 
 @njit(cache=True)
-def _rodas3_step(y, f0, h, parameters, inputs, mode, windows, y_new, error, counters,
-                 workspace):
-    """One Rodas3 step with the Jacobian held in ``workspace``; fills y_new and the error
+def inputs_at(inputs, time):
+    """Set the supply pressure of ``inputs`` to its value at ``time`` [s] (a ramp over the
+    block, ``I_SUPPLY_PRESSURE_RATE``; nothing to do when held)."""
+    rate = inputs[I_SUPPLY_PRESSURE_RATE]
+    if rate != 0.0:
+        inputs[I_SUPPLY_PRESSURE] = inputs[I_RAMP_PRESSURE] + rate * (time - inputs[I_RAMP_TIME])
+
+
+@njit(cache=True)
+def _time_derivative(y, f0, parameters, inputs, mode, windows, f_time, y_work, f_work, flows,
+                     counters):
+    """df/dt of a ramped supply pressure, ``rate * df/dp`` by a forward difference in p;
+    zero when the supply pressure is held. False when the perturbed state is unphysical."""
+    rate = inputs[I_SUPPLY_PRESSURE_RATE]
+    if rate == 0.0:
+        for i in range(N_STATE):
+            f_time[i] = 0.0
+        return True
+    pressure = inputs[I_SUPPLY_PRESSURE]
+    delta = 1.4901161193847656e-08 * abs(pressure)
+    if rate < 0.0:
+        delta = -delta        # towards where the ramp goes: never below a positive pressure
+    inputs[I_SUPPLY_PRESSURE] = pressure + delta
+    counters[K_RHS] += 1
+    ok = unit_rhs(y, parameters, inputs, mode, windows, f_work, flows)
+    inputs[I_SUPPLY_PRESSURE] = pressure
+    if not ok:
+        return False
+    for i in range(N_STATE):
+        f_time[i] = rate * (f_work[i] - f0[i]) / delta
+    return True
+
+
+@njit(cache=True)
+def _rodas3_step(y, f0, f_time, time, h, parameters, inputs, mode, windows, y_new, error,
+                 counters, workspace):
+    """One Rodas3 step from ``time`` with the Jacobian held in ``workspace`` and the time
+    derivative ``f_time`` of the right-hand side (non-autonomous form: gamma_i h f_t added to
+    stage i, gamma = (1/2, 3/2, 0, 0); stages 3 and 4 at time + h); fills y_new and the error
     estimate. Returns False when a stage leaves the physical states."""
     jac, jac_quad, matrix, pivots, vectors, flows = workspace
     k1, k2, k3, k4, y_work, f_work = (vectors[0], vectors[1], vectors[2], vectors[3],
@@ -253,12 +290,15 @@ def _rodas3_step(y, f0, h, parameters, inputs, mode, windows, y_new, error, coun
     if not _lu_factor(matrix, pivots):
         return False
     inverse_h = 1.0 / h
-    _stage(f0, jac_quad, matrix, pivots, gamma_h, k1)
     for i in range(N_STATE):
-        y_work[i] = f0[i] + _C21 * inverse_h * k1[i]
+        y_work[i] = f0[i] + 0.5 * h * f_time[i]
+    _stage(y_work, jac_quad, matrix, pivots, gamma_h, k1)
+    for i in range(N_STATE):
+        y_work[i] = f0[i] + _C21 * inverse_h * k1[i] + 1.5 * h * f_time[i]
     _stage(y_work, jac_quad, matrix, pivots, gamma_h, k2)
     for i in range(N_STATE):
         y_work[i] = y[i] + 2.0 * k1[i]
+    inputs_at(inputs, time + h)
     counters[K_RHS] += 1
     if not unit_rhs(y_work, parameters, inputs, mode, windows, f_work, flows):
         return False
@@ -442,6 +482,7 @@ def _write_dense_samples(vectors, scalars, mode_dense, parameters, inputs, windo
         time = sample_index * sample_interval
         if time > valid_end:
             break
+        inputs_at(inputs, time)
         if scalars[C_HAS_DENSE] == 1.0 and time >= t0:
             _hermite(vectors[V_Y0], vectors[V_F0], vectors[V_Y1], vectors[V_F1], h,
                      (time - t0) / h, y_work)
@@ -451,6 +492,7 @@ def _write_dense_samples(vectors, scalars, mode_dense, parameters, inputs, windo
                           samples)
         count += 1
         sample_index += 1
+    inputs_at(inputs, scalars[C_TIME])
     return sample_index, count
 
 
@@ -518,11 +560,13 @@ def advance_kernel(vectors, scalars, mode, mode_dense, parameters, windows, inpu
     y_new = np.empty(N_STATE)
     error = np.empty(N_STATE)
     f_new = np.empty(N_STATE)
+    f_time = np.empty(N_STATE)
     workspace = _new_workspace()
     count = 0
     sample_index, count = _write_dense_samples(vectors, scalars, mode_dense, parameters, inputs,
                                                windows, min(t_end, scalars[C_TIME]),
                                                sample_interval, sample_index, samples, count)
+    inputs_at(inputs, scalars[C_TIME])
     if scalars[C_STALE] == 1.0:
         counters[K_RHS] += 1
         if not unit_rhs(vectors[V_Y], parameters, inputs, mode, windows, vectors[V_F], flows):
@@ -537,6 +581,7 @@ def advance_kernel(vectors, scalars, mode, mode_dense, parameters, windows, inpu
         time = scalars[C_TIME]
         if time >= t_switch:
             return STATUS_SWITCH, sample_index, count
+        inputs_at(inputs, time)
         # A piston that rests on a stop may have to leave it at once.
         contact = mode[M_CONTACT]
         if contact != 0 and (contact * driving_force(vectors[V_Y], parameters, inputs, mode,
@@ -557,10 +602,13 @@ def advance_kernel(vectors, scalars, mode, mode_dense, parameters, windows, inpu
         if not _jacobian(vectors[V_Y], vectors[V_F], parameters, inputs, mode, windows, scales,
                          jac, jac_quad, work_vectors[4], work_vectors[5], work_flows, counters):
             return STATUS_FAILED, sample_index, count
+        if not _time_derivative(vectors[V_Y], vectors[V_F], parameters, inputs, mode, windows,
+                                f_time, work_vectors[4], work_vectors[5], work_flows, counters):
+            return STATUS_FAILED, sample_index, count
         while True:
             norm = np.inf
-            if _rodas3_step(vectors[V_Y], vectors[V_F], h, parameters, inputs, mode, windows,
-                            y_new, error, counters, workspace):
+            if _rodas3_step(vectors[V_Y], vectors[V_F], f_time, time, h, parameters, inputs,
+                            mode, windows, y_new, error, counters, workspace):
                 norm = _error_norm(vectors[V_Y], y_new, error, scales, relative_tolerance)
                 if norm <= 1.0:
                     counters[K_RHS] += 1
@@ -630,6 +678,7 @@ def advance_kernel(vectors, scalars, mode, mode_dense, parameters, windows, inpu
                 vectors[V_Y, S_POSITION] = stroke if mode[M_CONTACT] > 0 else 0.0
                 vectors[V_Y, S_VELOCITY] = 0.0
                 mode[M_CONTACT] = 0
+            inputs_at(inputs, event_time)
             counters[K_RHS] += 1
             unit_rhs(vectors[V_Y], parameters, inputs, mode, windows, vectors[V_F], flows)
             scalars[C_H_NEXT] = max(min(scalars[C_H_NEXT], h), 1e-9)

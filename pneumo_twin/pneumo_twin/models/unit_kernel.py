@@ -12,7 +12,7 @@ model; everything here is numba code over flat float arrays, in two modules:
 Offers: every name of both (``kernel.P_AREA_ALPHA``, ``kernel.advance_kernel``, ...).
 """
 
-from pneumo_twin.models.rosenbrock import (advance_kernel, interpolate_state, rewind, V_Y, V_F,
+from pneumo_twin.models.rosenbrock import (advance_kernel, inputs_at, interpolate_state, rewind, V_Y, V_F,
                                            V_Y0, V_F0, V_Y1, V_F1, N_VECTORS, C_TIME, C_T0, C_H,
                                            C_VALID_END, C_H_NEXT, C_STALE, C_HAS_DENSE, C_V_MAX,
                                            C_V_MIN, C_RESTART, N_SCALARS, K_STEPS, K_REJECTED,
@@ -42,10 +42,12 @@ from pneumo_twin.models.unit_rhs import (unit_rhs, driving_force, paper_state, c
                                          Q_OUTFLOW_ALPHA, Q_OUTFLOW_BETA, Q_HEAT_ALPHA, Q_HEAT_BETA,
                                          Q_WORK_ALPHA, Q_WORK_BETA, N_STATE, N_QUADRATURE,
                                          I_VALVE_COMMAND, I_SUPPLY_PRESSURE, I_SUPPLY_TEMPERATURE,
-                                         I_EXTERNAL_FORCE, I_SUPPLY_IMPEDANCE, N_INPUTS, M_CONTACT,
+                                         I_EXTERNAL_FORCE, I_SUPPLY_IMPEDANCE,
+                                         I_SUPPLY_PRESSURE_RATE, I_RAMP_TIME, I_RAMP_PRESSURE,
+                                         N_INPUTS, M_CONTACT,
                                          W_FORCE, W_START, W_END, W_PHASE)
 
-__all__ = ["advance_kernel", "interpolate_state", "rewind", "V_Y", "V_F", "V_Y0", "V_F0", "V_Y1",
+__all__ = ["advance_kernel", "inputs_at", "interpolate_state", "rewind", "V_Y", "V_F", "V_Y0", "V_F0", "V_Y1",
            "V_F1", "N_VECTORS", "C_TIME", "C_T0", "C_H", "C_VALID_END", "C_H_NEXT", "C_STALE",
            "C_HAS_DENSE", "C_V_MAX", "C_V_MIN", "C_RESTART", "N_SCALARS", "K_STEPS", "K_REJECTED",
            "K_RHS", "K_JACOBIANS", "N_COUNTERS", "STATUS_END", "STATUS_SWITCH",
@@ -67,5 +69,6 @@ __all__ = ["advance_kernel", "interpolate_state", "rewind", "V_Y", "V_F", "V_Y0"
            "Q_EXHAUST_BETA", "Q_THROTTLE_ALPHA", "Q_THROTTLE_BETA", "Q_OUTFLOW_ALPHA",
            "Q_OUTFLOW_BETA", "Q_HEAT_ALPHA", "Q_HEAT_BETA", "Q_WORK_ALPHA", "Q_WORK_BETA",
            "N_STATE", "N_QUADRATURE", "I_VALVE_COMMAND", "I_SUPPLY_PRESSURE",
-           "I_SUPPLY_TEMPERATURE", "I_EXTERNAL_FORCE", "I_SUPPLY_IMPEDANCE", "N_INPUTS",
+           "I_SUPPLY_TEMPERATURE", "I_EXTERNAL_FORCE", "I_SUPPLY_IMPEDANCE",
+           "I_SUPPLY_PRESSURE_RATE", "I_RAMP_TIME", "I_RAMP_PRESSURE", "N_INPUTS",
            "M_CONTACT", "W_FORCE", "W_START", "W_END", "W_PHASE"]

@@ -51,7 +51,8 @@ __all__ = ["unit_rhs", "driving_force", "paper_state", "conservative_state", "P_
            "Q_EXHAUST_BETA", "Q_THROTTLE_ALPHA", "Q_THROTTLE_BETA", "Q_OUTFLOW_ALPHA",
            "Q_OUTFLOW_BETA", "Q_HEAT_ALPHA", "Q_HEAT_BETA", "Q_WORK_ALPHA", "Q_WORK_BETA",
            "N_STATE", "N_QUADRATURE", "I_VALVE_COMMAND", "I_SUPPLY_PRESSURE",
-           "I_SUPPLY_TEMPERATURE", "I_EXTERNAL_FORCE", "I_SUPPLY_IMPEDANCE", "N_INPUTS",
+           "I_SUPPLY_TEMPERATURE", "I_EXTERNAL_FORCE", "I_SUPPLY_IMPEDANCE",
+           "I_SUPPLY_PRESSURE_RATE", "I_RAMP_TIME", "I_RAMP_PRESSURE", "N_INPUTS",
            "M_CONTACT", "W_FORCE", "W_START", "W_END", "W_PHASE"]
 
 # Parameter slots.
@@ -125,7 +126,13 @@ I_SUPPLY_PRESSURE = 1
 I_SUPPLY_TEMPERATURE = 2
 I_EXTERNAL_FORCE = 3         # block-held external force [N], positive opposing the forward motion
 I_SUPPLY_IMPEDANCE = 4       # Z of the supply line [Pa s/kg]: p_s = p_(I_SUPPLY_PRESSURE) - Z q
-N_INPUTS = 5
+# A supply pressure that varies linearly over a block (the line coupling's wave pressure):
+# I_SUPPLY_PRESSURE = p(I_RAMP_TIME) + I_SUPPLY_PRESSURE_RATE (t - I_RAMP_TIME), set by the
+# integrator at every evaluation time (``rosenbrock.inputs_at``); rate 0: held.
+I_SUPPLY_PRESSURE_RATE = 5   # dp/dt of the supply (wave) pressure [Pa/s]
+I_RAMP_TIME = 6              # time the ramp starts from [s]
+I_RAMP_PRESSURE = 7          # supply (wave) pressure at I_RAMP_TIME, absolute [Pa]
+N_INPUTS = 8
 
 # Mode slots (int64): contact (-1 rear, 0 free, +1 front).
 M_CONTACT = 0
