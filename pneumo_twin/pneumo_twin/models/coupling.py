@@ -33,8 +33,8 @@ Measured figures (block length, grid, filter against line): ``docs/extended.md``
 ``docs/interface.md``.
 
 Offers: COUPLINGS, DEFAULT_COUPLING, DEFAULT_COUPLING_INTERVAL, DEFAULT_LINE_COUPLING_INTERVAL,
-LINE_BLOCK_CELLS, line_coupling_interval, DEFAULT_SUPPLY_FILTER_TIME, DEFAULT_GRID_SPACING, MAX_WAVE_SPEED,
-supply_time_step, SupplyFilter, initial_supply_state.
+LINE_BLOCK_CELLS, line_coupling_interval, DEFAULT_SUPPLY_FILTER_TIME, DEFAULT_GRID_SPACING,
+MAX_WAVE_SPEED, supply_time_step, SupplyFilter, initial_supply_state.
 """
 
 from __future__ import annotations

@@ -27,7 +27,8 @@ import numpy as np
 from numba import njit
 
 from pneumo_twin.models.unit_rhs import (I_RAMP_PRESSURE, I_RAMP_TIME, I_SUPPLY_PRESSURE,
-                                         I_SUPPLY_PRESSURE_RATE, I_VALVE_COMMAND, M_CONTACT, N_CORE, N_QUADRATURE, N_STATE,
+                                         I_SUPPLY_PRESSURE_RATE, I_VALVE_COMMAND, M_CONTACT,
+                                         N_CORE, N_QUADRATURE, N_STATE,
                                          P_COULOMB_FRICTION, P_MAX_STEP, P_RELATIVE_TOLERANCE,
                                          P_STROKE, S_ENERGY_CHAMBER_ALPHA, S_ENERGY_CHAMBER_BETA,
                                          S_ENERGY_PIPE_ALPHA, S_ENERGY_PIPE_BETA,

@@ -12,7 +12,8 @@ model; everything here is numba code over flat float arrays, in two modules:
 Offers: every name of both (``kernel.P_AREA_ALPHA``, ``kernel.advance_kernel``, ...).
 """
 
-from pneumo_twin.models.rosenbrock import (advance_kernel, inputs_at, interpolate_state, rewind, V_Y, V_F,
+from pneumo_twin.models.rosenbrock import (advance_kernel, inputs_at, interpolate_state, rewind,
+                                           V_Y, V_F,
                                            V_Y0, V_F0, V_Y1, V_F1, N_VECTORS, C_TIME, C_T0, C_H,
                                            C_VALID_END, C_H_NEXT, C_STALE, C_HAS_DENSE, C_V_MAX,
                                            C_V_MIN, C_RESTART, N_SCALARS, K_STEPS, K_REJECTED,
@@ -47,7 +48,8 @@ from pneumo_twin.models.unit_rhs import (unit_rhs, driving_force, paper_state, c
                                          N_INPUTS, M_CONTACT,
                                          W_FORCE, W_START, W_END, W_PHASE)
 
-__all__ = ["advance_kernel", "inputs_at", "interpolate_state", "rewind", "V_Y", "V_F", "V_Y0", "V_F0", "V_Y1",
+__all__ = ["advance_kernel", "inputs_at", "interpolate_state", "rewind", "V_Y", "V_F", "V_Y0",
+           "V_F0", "V_Y1",
            "V_F1", "N_VECTORS", "C_TIME", "C_T0", "C_H", "C_VALID_END", "C_H_NEXT", "C_STALE",
            "C_HAS_DENSE", "C_V_MAX", "C_V_MIN", "C_RESTART", "N_SCALARS", "K_STEPS", "K_REJECTED",
            "K_RHS", "K_JACOBIANS", "N_COUNTERS", "STATUS_END", "STATUS_SWITCH",
