@@ -1,6 +1,7 @@
 """Argument checks shared by the physics and model functions: one ``DomainError`` per bad value.
 
-Offers: ``require_range``, ``require_positive``, ``require_parameter``, ``as_scalar_or_array``.
+Offers: ``require_range``, ``require_positive``, ``require_parameter``, ``require_choice``,
+``as_scalar_or_array``.
 
 The allowed range of a plant parameter has one source, the ``quantity(...)`` metadata of its
 field in :mod:`pneumo_twin.models.parameters`: ``require_parameter`` reads it, so a function
@@ -20,7 +21,8 @@ import numpy as np
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.parameters import range_text
 
-__all__ = ["require_range", "require_positive", "require_parameter", "as_scalar_or_array"]
+__all__ = ["require_range", "require_positive", "require_parameter", "require_choice",
+           "as_scalar_or_array"]
 
 
 def _is_number(value: Any) -> bool:
@@ -120,3 +122,25 @@ def as_scalar_or_array(value: Any) -> float | np.ndarray:
     """A Python float for a 0-d result, a float array otherwise."""
     value = np.asarray(value, dtype=float)
     return float(value) if value.ndim == 0 else value
+
+
+def require_choice(name: str, value: Any, choices: tuple[str, ...]) -> Any:
+    """``value`` when it is one of ``choices``, else ``DomainError``.
+
+    Raises
+    ------
+    DomainError
+        ``name = value: must be one of <choices>``.
+
+    Examples
+    --------
+    >>> require_choice("friction", "haaland", ("none", "blasius", "haaland"))
+    'haaland'
+    >>> require_choice("side", "top", ("left", "right"))
+    Traceback (most recent call last):
+    ...
+    pneumo_twin.errors.DomainError: side = 'top': must be one of left, right
+    """
+    if value not in choices:
+        raise DomainError(name, value, "one of " + ", ".join(choices))
+    return value

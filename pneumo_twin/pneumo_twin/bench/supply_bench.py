@@ -85,11 +85,15 @@ class NumpyNetwork:
     def __init__(self, network):
         from types import SimpleNamespace
 
+        from pneumo_twin.physics.lag import first_order_lag
         from pneumo_twin.physics.pipe_line import _boundary, _layout, _maccormack
+        from pneumo_twin.physics.regulator import _opening_target
 
         network.build()
         self.pl = SimpleNamespace(**vars(_layout), _end_flux=_boundary._end_flux,
-                                  _update_volume=_maccormack._update_volume)
+                                  _update_volume=_maccormack._update_volume,
+                                  _opening_target=_opening_target,
+                                  first_order_lag=first_order_lag)
         self.dt = network.time_step
         self.pf, self.pi = network._pf.copy(), network._pi.copy()
         self.cells, self.ef, self.ei = network._cells.copy(), network._ef.copy(), network._ei.copy()
@@ -211,9 +215,10 @@ class NumpyNetwork:
             ef[e, pl._EF_MASS_B] += half_dt * (ef[e, pl._EF_QB] + ef[e, pl._EF_QB_S])
             r = ei[e, pl._EI_REG]
             if r >= 0:
-                target = min(1.0, max(-1.0, (rf[r, pl._RF_SET] - ef[e, pl._EF_P])
-                                      / rf[r, pl._RF_BAND]))
-                rf[r, pl._RF_Y] = target + (rf[r, pl._RF_Y] - target) * rf[r, pl._RF_LAG]
+                target = pl._opening_target(ef[e, pl._EF_P], rf[r, pl._RF_SET],
+                                            rf[r, pl._RF_BAND])
+                rf[r, pl._RF_Y] = pl.first_order_lag(rf[r, pl._RF_Y], target, self.dt,
+                                                     rf[r, pl._RF_TAU])
 
     def advance(self, flows):
         """One step per row of ``flows`` (shape ``(n_steps, flow_count)``)."""

@@ -3,7 +3,8 @@
 Offers:
 
 - ``regulator_opening_target``: the steady poppet opening demanded by the set-point error.
-- ``regulator_opening_update``: one step of the first-order poppet lag (exact for a held target).
+- ``regulator_opening_update``: one step of the first-order poppet lag (exact for a held target;
+  the lag of :mod:`pneumo_twin.physics.lag`).
 - ``regulator_mass_flows``: supply-way and relief-way mass flows at a given opening.
 - ``regulator_steady_outlet_pressure``: the outlet pressure at which the regulator passes a
   given steady draw (its droop characteristic).
@@ -47,13 +48,12 @@ section on pressure regulators (lumped model of a direct-acting regulator). The 
 and its refs. 43-46 (pressure-regulator modelling, not reproduced here). ISO 6358-1:2013.
 """
 
-import math
-
-from numba import njit
 from scipy.optimize import brentq
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.physics.lag import first_order_lag
 from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP, _mass_flow, check_valve_way
+from pneumo_twin.validation import require_positive, require_range
 
 __all__ = [
     "regulator_opening_target", "regulator_opening_update", "regulator_mass_flows",
@@ -61,16 +61,11 @@ __all__ = [
 ]
 
 
-
-@njit(cache=True)
 def _opening_target(outlet_pressure, set_pressure, proportional_band):
+    """``clip((p_set - p_out) / p_band, -1, 1)`` unchecked: plain Python, and the function the
+    pipe-network kernel compiles (``numba.njit(_opening_target)``)."""
     target = (set_pressure - outlet_pressure) / proportional_band
     return min(1.0, max(-1.0, target))
-
-
-def _check_positive(name, value, unit):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-        raise DomainError(name, value, f"> 0 {unit}")
 
 
 def regulator_opening_target(outlet_pressure, set_pressure, proportional_band):
@@ -99,7 +94,7 @@ def regulator_opening_target(outlet_pressure, set_pressure, proportional_band):
     >>> regulator_opening_target(7.5e5, 7.1e5, 2.0e4)
     -1.0
     """
-    _check_positive("proportional_band", proportional_band, "Pa")
+    require_positive("proportional_band", proportional_band, "Pa")
     return float(_opening_target(float(outlet_pressure), float(set_pressure),
                                  float(proportional_band)))
 
@@ -123,10 +118,9 @@ def regulator_opening_update(opening, target, time_step, time_constant):
     float
         ``y* + (y - y*) exp(-dt / tau)`` [-], exact for a target held over the step.
     """
-    _check_positive("time_constant", time_constant, "s")
-    if not (math.isfinite(time_step) and time_step >= 0.0):
-        raise DomainError("time_step", time_step, ">= 0 s")
-    return target + (opening - target) * math.exp(-time_step / time_constant)
+    require_positive("time_constant", time_constant, "s")
+    require_positive("time_step", time_step, "s", allow_zero=True)
+    return first_order_lag(opening, target, time_step, time_constant)
 
 
 def regulator_mass_flows(opening, supply_pressure, supply_temperature, outlet_pressure,
@@ -174,8 +168,7 @@ def regulator_mass_flows(opening, supply_pressure, supply_temperature, outlet_pr
     check_valve_way("regulator", sonic_conductance, critical_pressure_ratio, subsonic_index)
     check_valve_way("regulator.relief", relief_sonic_conductance, critical_pressure_ratio,
                     subsonic_index)
-    if not (math.isfinite(opening) and -1.0 <= opening <= 1.0):
-        raise DomainError("opening", opening, "in [-1, 1]")
+    require_range("opening", opening, ge=-1.0, le=1.0)
     supply = relief = 0.0
     if opening > 0.0 and supply_pressure > outlet_pressure:
         supply = _mass_flow(supply_pressure, outlet_pressure, supply_temperature,
@@ -225,9 +218,8 @@ def regulator_steady_outlet_pressure(draw, supply_pressure, supply_temperature, 
         When the draw exceeds the fully open capacity at ``p_set - p_band`` (the outlet would
         fall out of the proportional band).
     """
-    _check_positive("proportional_band", proportional_band, "Pa")
-    if not (math.isfinite(draw) and draw >= 0.0):
-        raise DomainError("draw", draw, ">= 0 kg/s")
+    require_positive("proportional_band", proportional_band, "Pa")
+    require_positive("draw", draw, "kg/s", allow_zero=True)
     if draw == 0.0:
         return float(set_pressure)
     low = set_pressure - proportional_band

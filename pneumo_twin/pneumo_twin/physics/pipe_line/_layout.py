@@ -70,8 +70,9 @@ _VOL_ADIABATIC, _VOL_ISOTHERMAL, _VOL_RESERVOIR = range(3)
 (_VF_VOLUME, _VF_MASS, _VF_ENERGY, _VF_P, _VF_T, _VF_TWALL, _VF_MASS_S, _VF_ENERGY_S, _VF_P_S,
  _VF_T_S, _VF_QM, _VF_QE, _VF_QM_S, _VF_QE_S, _VF_MASS_IN) = range(15)
 _VF_COLS = 15
-# regulators rf[r, col]
-_RF_Y, _RF_SET, _RF_BAND, _RF_LAG, _RF_C_SUPPLY, _RF_C_RELIEF = range(6)
+# regulators rf[r, col]: opening y [-], set point [Pa], band [Pa], poppet time constant [s],
+# supply and relief conductances [m^3/(s Pa)]
+_RF_Y, _RF_SET, _RF_BAND, _RF_TAU, _RF_C_SUPPLY, _RF_C_RELIEF = range(6)
 _RF_COLS = 6
 # status codes
 _OK, _CFL_BROKEN, _STATE_BROKEN, _FLOW_CHOKED = range(4)

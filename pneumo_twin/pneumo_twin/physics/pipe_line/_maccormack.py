@@ -22,12 +22,18 @@ from pneumo_twin.physics.pipe_line._layout import (
     _JIT, _OK, _PF_FRIC_LAM, _PF_FRIC_TURB, _PF_G_LAM, _PF_G_TURB, _PF_HAALAND_A, _PF_HEAT,
     _PF_INV_2D, _PF_KAPPA, _PF_LAMBDA, _PF_PRESSURE_SUM, _PF_RE_COEF, _PF_TR_C0, _PF_TR_C1,
     _PF_TWALL, _PF_WAVE_LIMIT, _PI_CELLS, _PI_FIRST, _PI_FRICTION, _PI_HEAT, _PROBE_END,
-    _PROBE_VOLUME, _R, _RF_BAND, _RF_C_RELIEF, _RF_C_SUPPLY, _RF_LAG, _RF_SET, _RF_Y,
+    _PROBE_VOLUME, _R, _RF_BAND, _RF_C_RELIEF, _RF_C_SUPPLY, _RF_SET, _RF_TAU, _RF_Y,
     _STATE_BROKEN, _VF_ENERGY, _VF_ENERGY_S, _VF_MASS, _VF_MASS_IN, _VF_MASS_S, _VF_P,
     _VF_P_S, _VF_QE, _VF_QE_S, _VF_QM, _VF_QM_S, _VF_T, _VF_T_S, _VF_TWALL, _VF_VOLUME,
     _VOL_ISOTHERMAL, _VOL_RESERVOIR)
+from pneumo_twin.physics.lag import first_order_lag
 from pneumo_twin.physics.regulator import _opening_target
 from pneumo_twin.physics.vessel import _vessel_pressure, _vessel_temperature
+
+# The regulator's poppet: its steady opening and its first-order lag, compiled from the one
+# plain-Python implementation of each.
+_regulator_opening_target = njit(**_JIT)(_opening_target)
+_regulator_opening_lag = njit(**_JIT)(first_order_lag)
 
 # Each step sweeps every pipe twice: ``_predictor`` computes U* and its fluxes and sources,
 # ``_corrector`` the new state (corrector, artificial viscosity, isothermal limit) and the
@@ -425,8 +431,8 @@ def _network_step(dt, pf, pi, cells, state_row, ef, ei, vf, vi, rf, flows, info,
                                                                         + ef[e, _EF_Q_S])
         r = ei[e, _EI_REG]
         if r >= 0:
-            target = _opening_target(ef[e, _EF_P], rf[r, _RF_SET], rf[r, _RF_BAND])
-            rf[r, _RF_Y] = target + (rf[r, _RF_Y] - target) * rf[r, _RF_LAG]
+            target = _regulator_opening_target(ef[e, _EF_P], rf[r, _RF_SET], rf[r, _RF_BAND])
+            rf[r, _RF_Y] = _regulator_opening_lag(rf[r, _RF_Y], target, dt, rf[r, _RF_TAU])
     return status, True
 
 

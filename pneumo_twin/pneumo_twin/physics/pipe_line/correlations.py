@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from pneumo_twin.errors import DomainError
 from pneumo_twin.physics.pipe_line._layout import _GAMMA, _R
+from pneumo_twin.validation import require_choice, require_positive
 
 __all__ = ["DEFAULT_CFL_MAX", "CHOKED_END_FLOW_FACTOR", "darcy_friction_factor",
            "air_dynamic_viscosity", "sound_speed", "largest_stable_time_step", "choked_end_flow"]
@@ -56,8 +56,7 @@ def air_dynamic_viscosity(temperature):
     >>> round(air_dynamic_viscosity(293.15) * 1e6, 2)
     18.13
     """
-    if not temperature > 0.0:
-        raise DomainError("temperature", temperature, "> 0 K")
+    require_positive("temperature", temperature, "K")
     return (_SUTHERLAND_MU_REF * (temperature / _SUTHERLAND_T_REF) ** 1.5
             * (_SUTHERLAND_T_REF + _SUTHERLAND_S) / (temperature + _SUTHERLAND_S))
 
@@ -123,10 +122,8 @@ def darcy_friction_factor(reynolds, relative_roughness=0.0, model="blasius"):
     >>> round(darcy_friction_factor(1.0e5), 5)
     0.01779
     """
-    if model not in ("blasius", "haaland"):
-        raise DomainError("model", model, "one of blasius, haaland")
-    if not reynolds >= 0.0:
-        raise DomainError("reynolds", reynolds, ">= 0")
+    require_choice("model", model, ("blasius", "haaland"))
+    require_positive("reynolds", reynolds, allow_zero=True)
     if reynolds == 0.0:
         return math.inf
     if reynolds < _RE_LAMINAR:
@@ -162,8 +159,7 @@ def largest_stable_time_step(grid_spacing, wave_speed, cfl_max=DEFAULT_CFL_MAX):
     >>> round(largest_stable_time_step(0.01, sound_speed(293.15)) * 1e5, 3)
     2.913
     """
-    if not wave_speed > 0.0:
-        raise DomainError("wave_speed", wave_speed, "> 0 m/s")
+    require_positive("wave_speed", wave_speed, "m/s")
     return float(cfl_max * grid_spacing / wave_speed)
 
 

@@ -30,6 +30,7 @@ from pneumo_twin.physics.pipe_line.correlations import (_BLASIUS, _RE_LAMINAR, _
                                                         darcy_friction_factor,
                                                         largest_stable_time_step, sound_speed)
 from pneumo_twin.physics.valve_flow import check_valve_way
+from pneumo_twin.validation import require_choice, require_positive, require_range
 
 __all__ = ["END_KINDS", "FRICTION_MODELS", "PIPE_HEAT_EXCHANGE_MODES", "DEFAULT_GRID_SPACING",
            "DEFAULT_TIME_STEP", "DEFAULT_DESIGN_MACH", "DEFAULT_ARTIFICIAL_VISCOSITY",
@@ -79,24 +80,6 @@ class NetworkSamples:
 _SIDES = {"left": 0, "right": 1}
 
 
-def _positive(name, value, unit):
-    if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
-        raise DomainError(name, value, f"> 0 {unit}")
-    return float(value)
-
-
-def _non_negative(name, value, unit):
-    if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value >= 0):
-        raise DomainError(name, value, f">= 0 {unit}")
-    return float(value)
-
-
-def _choice(name, value, choices):
-    if value not in choices:
-        raise DomainError(name, value, "one of " + ", ".join(choices))
-    return value
-
-
 class PipeNetwork:
     """Pipes (MacCormack), 0-D volumes, reservoirs, valve ways and regulators, advanced together.
 
@@ -130,14 +113,14 @@ class PipeNetwork:
     def __init__(self, time_step=DEFAULT_TIME_STEP, *, cfl_max=DEFAULT_CFL_MAX,
                  design_mach=DEFAULT_DESIGN_MACH, max_operating_temperature=None,
                  artificial_viscosity=DEFAULT_ARTIFICIAL_VISCOSITY):
-        self.time_step = _positive("time_step", time_step, "s")
-        self.cfl_max = _positive("cfl_max", cfl_max, "")
-        self.design_mach = _non_negative("design_mach", design_mach, "")
+        self.time_step = require_positive("time_step", time_step, "s")
+        self.cfl_max = require_positive("cfl_max", cfl_max)
+        self.design_mach = require_positive("design_mach", design_mach, allow_zero=True)
         if max_operating_temperature is not None:
-            _positive("max_operating_temperature", max_operating_temperature, "K")
+            require_positive("max_operating_temperature", max_operating_temperature, "K")
         self.max_operating_temperature = max_operating_temperature
-        self.artificial_viscosity = _non_negative("artificial_viscosity", artificial_viscosity,
-                                                  "")
+        self.artificial_viscosity = require_positive("artificial_viscosity",
+                                                     artificial_viscosity, allow_zero=True)
         self.time = 0.0
         self.step_count = 0
         self._pipes = []
@@ -198,21 +181,22 @@ class PipeNetwork:
         self._require_open()
         if name in self._pipe_index:
             raise DomainError("name", name, "a pipe name not used yet")
-        length = _positive(f"{name}.length", length, "m")
-        diameter = _positive(f"{name}.inner_diameter", inner_diameter, "m")
-        dx_requested = _positive(f"{name}.grid_spacing", grid_spacing, "m")
+        length = require_positive(f"{name}.length", length, "m")
+        diameter = require_positive(f"{name}.inner_diameter", inner_diameter, "m")
+        dx_requested = require_positive(f"{name}.grid_spacing", grid_spacing, "m")
         cells = max(3, int(round(length / dx_requested)))
         spec = dict(
             name=name, length=length, diameter=diameter, cells=cells, dx=length / cells,
-            roughness=_non_negative(f"{name}.roughness", roughness, "m"),
-            friction=_choice(f"{name}.friction", friction, FRICTION_MODELS),
-            heat_exchange=_choice(f"{name}.heat_exchange", heat_exchange,
-                                  PIPE_HEAT_EXCHANGE_MODES),
-            h=_non_negative(f"{name}.heat_transfer_coefficient", heat_transfer_coefficient,
-                            "W/(m^2 K)"),
-            wall_temperature=_positive(f"{name}.wall_temperature", wall_temperature, "K"),
-            p0=_positive(f"{name}.initial_pressure", initial_pressure, "Pa"),
-            t0=_positive(f"{name}.initial_temperature", initial_temperature, "K"),
+            roughness=require_positive(f"{name}.roughness", roughness, "m", allow_zero=True),
+            friction=require_choice(f"{name}.friction", friction, FRICTION_MODELS),
+            heat_exchange=require_choice(f"{name}.heat_exchange", heat_exchange,
+                                         PIPE_HEAT_EXCHANGE_MODES),
+            h=require_positive(f"{name}.heat_transfer_coefficient", heat_transfer_coefficient,
+                               "W/(m^2 K)", allow_zero=True),
+            wall_temperature=require_positive(f"{name}.wall_temperature", wall_temperature,
+                                              "K"),
+            p0=require_positive(f"{name}.initial_pressure", initial_pressure, "Pa"),
+            t0=require_positive(f"{name}.initial_temperature", initial_temperature, "K"),
             u0=float(initial_velocity),
         )
         self._pipe_index[name] = len(self._pipes)
@@ -253,15 +237,15 @@ class PipeNetwork:
             The volume name.
         """
         kind = {"adiabatic": _VOL_ADIABATIC, "isothermal": _VOL_ISOTHERMAL}[
-            _choice(f"{name}.heat_exchange", heat_exchange, ("adiabatic", "isothermal"))]
-        t0 = _positive(f"{name}.initial_temperature", initial_temperature, "K")
-        wall = t0 if wall_temperature is None else _positive(f"{name}.wall_temperature",
-                                                             wall_temperature, "K")
+            require_choice(f"{name}.heat_exchange", heat_exchange, ("adiabatic", "isothermal"))]
+        t0 = require_positive(f"{name}.initial_temperature", initial_temperature, "K")
+        wall = t0 if wall_temperature is None else require_positive(
+            f"{name}.wall_temperature", wall_temperature, "K")
         if kind == _VOL_ISOTHERMAL:
             t0 = wall
-        return self._add_volume(name, kind, _positive(f"{name}.volume", volume, "m^3"),
-                                _positive(f"{name}.initial_pressure", initial_pressure, "Pa"),
-                                t0, wall)
+        return self._add_volume(
+            name, kind, require_positive(f"{name}.volume", volume, "m^3"),
+            require_positive(f"{name}.initial_pressure", initial_pressure, "Pa"), t0, wall)
 
     def add_reservoir(self, name, pressure, temperature):
         """Add a reservoir of fixed pressure and temperature (plant distribution, ambient).
@@ -281,14 +265,14 @@ class PipeNetwork:
             The reservoir name; ``reservoir_outflow_mass(name)`` counts what it delivers.
         """
         return self._add_volume(name, _VOL_RESERVOIR, math.inf,
-                                _positive(f"{name}.pressure", pressure, "Pa"),
-                                _positive(f"{name}.temperature", temperature, "K"),
+                                require_positive(f"{name}.pressure", pressure, "Pa"),
+                                require_positive(f"{name}.temperature", temperature, "K"),
                                 float(temperature))
 
     def _end_key(self, pipe, side):
         if pipe not in self._pipe_index:
             raise DomainError("pipe", pipe, "the name of a pipe of the network")
-        key = (self._pipe_index[pipe], _SIDES[_choice("side", side, tuple(_SIDES))])
+        key = (self._pipe_index[pipe], _SIDES[require_choice("side", side, tuple(_SIDES))])
         if key in self._ends:
             raise DomainError(f"{pipe}.{side}", self._ends[key]["kind"], "an end not yet "
                                                                          "connected")
@@ -371,13 +355,12 @@ proportional_band, time_constant, subsonic_index
         check_valve_way("regulator", sonic_conductance, critical_pressure_ratio, subsonic_index)
         check_valve_way("regulator.relief", relief_sonic_conductance, critical_pressure_ratio,
                         subsonic_index)
-        regulator = dict(set_pressure=_positive("regulator.set_pressure", set_pressure, "Pa"),
-                         band=_positive("regulator.proportional_band", proportional_band, "Pa"),
-                         tau=_positive("regulator.time_constant", time_constant, "s"),
-                         c_supply=float(sonic_conductance),
-                         c_relief=float(relief_sonic_conductance), y0=float(initial_opening))
-        if not -1.0 <= regulator["y0"] <= 1.0:
-            raise DomainError("regulator.initial_opening", initial_opening, "in [-1, 1]")
+        regulator = dict(
+            set_pressure=require_positive("regulator.set_pressure", set_pressure, "Pa"),
+            band=require_positive("regulator.proportional_band", proportional_band, "Pa"),
+            tau=require_positive("regulator.time_constant", time_constant, "s"),
+            c_supply=float(sonic_conductance), c_relief=float(relief_sonic_conductance),
+            y0=require_range("regulator.initial_opening", initial_opening, ge=-1.0, le=1.0))
         self._regulators.append(regulator)
         way = (0.0, critical_pressure_ratio, subsonic_index, 0.0)
         self._ends[key] = dict(kind="orifice", vol_a=self._volume(supply),
@@ -404,7 +387,8 @@ proportional_band, time_constant, subsonic_index
         self._require_open()
         key = self._end_key(pipe, side)
         self._ends[key] = dict(kind="flow", flow=len(self._flow_ends),
-                               t_in=_positive("inflow_temperature", inflow_temperature, "K"))
+                               t_in=require_positive("inflow_temperature", inflow_temperature,
+                                                     "K"))
         self._flow_ends.append(key)
         return len(self._flow_ends) - 1
 
@@ -465,8 +449,8 @@ proportional_band, time_constant, subsonic_index
             if name not in self._pipe_index:
                 raise DomainError("pipe", name, "the name of a pipe of the network")
             p = self._pipe_index[name]
-            self._probes.append((_PROBE_END, 2 * p + _SIDES[_choice("side", side_or_index,
-                                                                   tuple(_SIDES))]))
+            side = require_choice("side", side_or_index, tuple(_SIDES))
+            self._probes.append((_PROBE_END, 2 * p + _SIDES[side]))
         elif kind == "volume":
             self._probes.append((_PROBE_VOLUME, self._volume(name)))
         elif kind == "cell":
@@ -478,7 +462,7 @@ proportional_band, time_constant, subsonic_index
                 raise DomainError("cell", side_or_index, f"an index in [0, {spec['cells']})")
             self._probes.append((_PROBE_CELL, (self._pipe_index[name], int(side_or_index))))
         else:
-            _choice("kind", kind, ("end", "volume", "cell"))
+            require_choice("kind", kind, ("end", "volume", "cell"))
         return len(self._probes) - 1
 
     # -- build ------------------------------------------------------------------------------
@@ -589,8 +573,8 @@ proportional_band, time_constant, subsonic_index
                 ef[e, _EF_C_B:_EF_DPC_B + 1] = spec["way_b"]
         rf = np.zeros((max(len(self._regulators), 1), _RF_COLS))
         for r, s in enumerate(self._regulators):
-            rf[r] = (s["y0"], s["set_pressure"], s["band"], math.exp(-dt / s["tau"]),
-                     s["c_supply"], s["c_relief"])
+            rf[r] = (s["y0"], s["set_pressure"], s["band"], s["tau"], s["c_supply"],
+                     s["c_relief"])
         probes = np.zeros((len(self._probes), 2), dtype=np.int64)
         for j, (kind, index) in enumerate(self._probes):
             if kind == _PROBE_CELL:
@@ -643,11 +627,9 @@ proportional_band, time_constant, subsonic_index
         """
         self.build()
         n_steps = int(n_steps)
-        if n_steps < 0:
-            raise DomainError("n_steps", n_steps, ">= 0")
+        require_range("n_steps", n_steps, ge=0)
         sample_every = int(sample_every)
-        if sample_every < 1:
-            raise DomainError("sample_every", sample_every, ">= 1")
+        require_range("sample_every", sample_every, ge=1)
         n_flow = len(self._flow_ends)
         if flows is None:
             flows = np.zeros((1, max(n_flow, 1)))
