@@ -1,11 +1,12 @@
 """The ``actuator_node``: one actuation unit of the plant YAML, integrated in real time.
 
-The node owns an :class:`~pneumo_twin.models.actuation_unit.ActuationUnitModel` whose time is
+The node maps messages to and from a :class:`~pneumo_twin.models.live_unit.LiveUnit` (the
+unit's model, its queue of stamped commands and its supply filter, plain Python) whose time is
 locked to the node's ROS clock (the wall clock, or ``/clock`` with ``use_sim_time``). A timer
-at ``rate`` advances the model to "now" in one ``advance()`` call per tick, split at the stamp
-of each valve command that falls inside the tick (a command stamped in the past is applied on
-arrival). Inputs: ``/<machine>/<unit>/valve_command`` (ValveCommand) and
-``/<machine>/<unit>/supply`` (SupplyPressure, low-pass filtered as in the offline model,
+at ``rate`` advances the unit to "now" once per tick, split at the stamp of each valve command
+that falls inside the tick (a command stamped in the past is applied on arrival). Inputs:
+``/<machine>/<unit>/valve_command`` (ValveCommand) and ``/<machine>/<unit>/supply``
+(SupplyPressure, low-pass filtered as in the offline model,
 :class:`~pneumo_twin.models.coupling.SupplyFilter`). Outputs:
 
 - ``/<machine>/<unit>/state`` (ActuatorState) at ``state_rate``, and one extra state at each
@@ -31,18 +32,15 @@ Offers: ActuatorNode, PARAMS, main.
 
 from __future__ import annotations
 
-import bisect
-import math
 import time
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 
 from pneumo_msgs.msg import SupplyPressure, ValveCommand
-from pneumo_twin.models.actuation_unit import SAMPLE_COLUMNS, ActuationUnitModel
 from pneumo_twin.models.coupling import (DEFAULT_COUPLING_INTERVAL, DEFAULT_SUPPLY_FILTER_TIME,
-                                         SupplyFilter, initial_supply_state)
+                                         initial_supply_state)
 from pneumo_twin.models.cycle_energy import energy_reference
-from pneumo_twin.models.cycle_records import CycleTracker
+from pneumo_twin.models.live_unit import LiveUnit
 from pneumo_twin.models.throttle_target import resolve_unit
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.models.realtime import TickStats
@@ -52,6 +50,7 @@ from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, create_unit_publishers
 from pneumo_twin.nodes.common import (Diagnostics, ModelClock, PLANT_PARAMS,
                                       Param, PublisherLiveness, TwinNode, declare_params,
                                       load_plant_selection, node_main, range_check_callback)
+from pneumo_twin.warmup import warm_up
 
 __all__ = ["ActuatorNode", "PARAMS", "main"]
 
@@ -82,13 +81,6 @@ PARAMS = PLANT_PARAMS + (
 )
 
 LAG_HISTORY = 6000  # ticks kept for the lag percentiles of the diagnostics (60 s at 100 Hz)
-
-_MASS_ALPHA = SAMPLE_COLUMNS.index("supply_mass_alpha")
-_MASS_BETA = SAMPLE_COLUMNS.index("supply_mass_beta")
-_FLOW_ALPHA = SAMPLE_COLUMNS.index("valve_flow_alpha")
-_FLOW_BETA = SAMPLE_COLUMNS.index("valve_flow_beta")
-_COMMAND = SAMPLE_COLUMNS.index("valve_command")
-_TIME = SAMPLE_COLUMNS.index("time")
 
 
 class ActuatorNode(TwinNode):
@@ -121,24 +113,16 @@ class ActuatorNode(TwinNode):
         self.drop_every = int(values["drop_every_n_draw"])
         self.inject_delay = float(values["inject_delay"])
 
-        # The model, its inputs and bookkeeping.
+        # The unit's model, its command queue and supply filter (plain Python).
         pressure, temperature = initial_supply_state(self.machine, self.plant.ambient)
-        self.model = ActuationUnitModel(self.unit, self.plant.ambient,
-                                        supply_pressure=pressure,
-                                        supply_temperature=temperature, valve_command=0.0,
-                                        relative_tolerance=values["relative_tolerance"])
-        # Load the compiled kernels now, not in the first tick.
-        ActuationUnitModel(self.unit, self.plant.ambient, supply_pressure=pressure,
-                           supply_temperature=temperature).advance(
-            1e-3, 1.0, pressure, temperature, output_interval=self.draw_period)
-        self.filter = SupplyFilter(values["supply_filter_time"], pressure, temperature)
-        self.tracker = CycleTracker(self.unit.name)
+        self.live = LiveUnit(self.unit, self.plant.ambient, supply_pressure=pressure,
+                             supply_temperature=temperature,
+                             supply_filter_time=values["supply_filter_time"],
+                             sample_period=self.draw_period,
+                             relative_tolerance=values["relative_tolerance"])
+        self.model = self.live.model
+        warm_up(supply=False, clear_stale=False)   # load the compiled kernels, not in a tick
         self.clock = ModelClock(self)
-        self._command = 0.0
-        self._command_cycle = 0
-        self._pending = []            # (model time, sequence, command, cycle_index)
-        self._sequence = 0
-        self._last_supply_time = None
         self._supply_messages = 0
         self._draw_samples = []       # rows (time, cumulative, flow) not yet published
         self._last_draw = (0.0, 0.0)  # (model time, cumulative mass) of the last sample
@@ -191,26 +175,15 @@ class ActuatorNode(TwinNode):
         if not self.clock.started:
             return
         command = 1.0 if msg.command == ValveCommand.EXTEND else 0.0
-        self._sequence += 1
-        bisect.insort(self._pending, (self.clock.to_model(msg.header.stamp), self._sequence,
-                                      command, int(msg.cycle_index)))
+        self.live.push_command(self.clock.to_model(msg.header.stamp), command,
+                               int(msg.cycle_index))
 
     def on_supply(self, msg):
         """Filter the received valve-inlet samples (held input between samples)."""
         if not self.clock.started or not msg.pressure:
             return
-        last = self.clock.to_model(msg.header.stamp)
-        n = len(msg.pressure)
-        for i in range(n):
-            sample_time = last - (n - 1 - i) * msg.sample_period
-            if self._last_supply_time is not None and sample_time <= self._last_supply_time:
-                continue
-            dt = (sample_time - self._last_supply_time if self._last_supply_time is not None
-                  else msg.sample_period)
-            temperature = msg.temperature[i] if i < len(msg.temperature) else \
-                self.filter.temperature
-            self.filter.update(float(msg.pressure[i]), float(temperature), dt)
-            self._last_supply_time = sample_time
+        self.live.receive_supply(self.clock.to_model(msg.header.stamp), msg.sample_period,
+                                 msg.pressure, msg.temperature)
         self._supply_messages += 1
 
     def on_supply_liveliness(self, info):
@@ -223,7 +196,7 @@ class ActuatorNode(TwinNode):
         target = self.clock.now()
         if target is None or target <= self.model.time:
             return
-        if self._cycling is False and self._pending:
+        if self._cycling is False and len(self.live.commands):
             # real-time figures count from the first valve command on
             self._cycling = True
             self.stats.reset()
@@ -247,41 +220,14 @@ class ActuatorNode(TwinNode):
         return float(self.get_parameter("diagnostics_period").value)
 
     def advance_to(self, target):
-        """Advance the model to ``target`` [s], applying the queued commands at their stamps."""
-        while self._pending and self._pending[0][0] <= target:
-            stamp, _, command, cycle_index = self._pending.pop(0)
-            if stamp > self.model.time:
-                self._advance_block(stamp - self.model.time)
-            self._apply_command(command, cycle_index)
-        if target > self.model.time:
-            self._advance_block(target - self.model.time)
-
-    def _apply_command(self, command, cycle_index):
-        if command > 0.0:
-            self._command_cycle = cycle_index
-        elif cycle_index > self._command_cycle and command == self._command:
-            # End marker: the controller closes the cycle without starting another.
-            record = self.tracker.close(self.model.time, self.model.totals)
-            if record is not None:
-                self.publish_report(record)
-            self._command_cycle = cycle_index
-        self._command = command
-
-    def _advance_block(self, duration):
-        pressure, temperature = self.filter.pressure, self.filter.temperature
-        block = self.model.advance(duration, self._command, float(pressure),
-                                   float(temperature), output_interval=self.draw_period)
-        samples = block.samples
-        if len(samples):
-            cumulative = samples[:, _MASS_ALPHA] + samples[:, _MASS_BETA]
-            flows = [row[_FLOW_ALPHA] if row[_COMMAND] > 0.0 else row[_FLOW_BETA]
-                     for row in samples]
-            self._draw_samples.extend(zip(samples[:, _TIME], cumulative, flows))
-            self._last_row = samples[-1]
-        for event in block.events:
+        """Advance the unit to ``target`` [s] and publish its events and completed cycles."""
+        self.live.advance_to(target)
+        output = self.live.take()
+        self._draw_samples.extend(output.draw)
+        for event in output.events:
             if event.kind in EVENT_PHASE:
                 self.publish_event_state(event)
-        for record in self.tracker.feed(block.events):
+        for record in output.records:
             self.publish_report(record)
 
     # -- outputs --------------------------------------------------------------------------
@@ -298,12 +244,9 @@ class ActuatorNode(TwinNode):
             return
         self._send_draw(rows)
 
-    def _cycle_index(self):
-        return self.tracker.cycle_index + (1 if self.tracker.open else 0)
-
     def _send_draw(self, rows):
-        msg = draw_message(self.clock, self.machine.name, self.unit.name, self._cycle_index(),
-                           rows, self.draw_period)
+        msg = draw_message(self.clock, self.machine.name, self.unit.name,
+                           self.live.open_cycle_index, rows, self.draw_period)
         self._last_draw = (float(rows[-1][0]), float(rows[-1][1]))
         self.draw_pub.publish(msg)
 
@@ -313,17 +256,19 @@ class ActuatorNode(TwinNode):
         if rows:
             self._send_draw(rows)
         if not rows or rows[-1][0] < self.model.time:
-            self._send_draw([(self.model.time, self.model.totals.supply_mass, math.nan)])
+            self._send_draw([self.live.final_draw_row()])
 
     def _state_msg(self, stamp_time, y, command, phase, row=None):
-        return state_message(self.clock, self.unit.name, self._cycle_index(), stamp_time, y,
-                             command, phase, self.filter.pressure, self.filter.temperature, row)
+        supply = self.live.filter
+        return state_message(self.clock, self.unit.name, self.live.open_cycle_index, stamp_time,
+                             y, command, phase, supply.pressure, supply.temperature, row)
 
     def publish_state(self):
         """The state at the model time (flows from the last draw sample)."""
+        command = self.live.command
         self.state_pub.publish(self._state_msg(
-            self.model.time, self.model.state, self._command,
-            phase_of(self._command, self.model.contact), getattr(self, "_last_row", None)))
+            self.model.time, self.model.state, command, phase_of(command, self.model.contact),
+            self.live.last_row))
 
     def publish_event_state(self, event):
         """The state at an end-stop event, stamped at the event (flows unknown: NaN)."""
@@ -356,7 +301,7 @@ class ActuatorNode(TwinNode):
                       cumulative_mass=self._last_draw[1],
                       cumulative_mass_time=self._last_draw[0],
                       draw_messages=self._draw_messages, draw_dropped=self._draw_dropped,
-                      cycles=self.cycles, supply_pressure=float(self.filter.pressure),
+                      cycles=self.cycles, supply_pressure=float(self.live.filter.pressure),
                       supply_messages=self._supply_messages)
         return level, message, values
 
