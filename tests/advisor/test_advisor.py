@@ -6,6 +6,8 @@ import dataclasses
 import json
 import math
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -355,6 +357,22 @@ def test_json_document_is_documented_and_round_trips(advice, plant, cache, tmp_p
     assert (tmp_path / "figures" / "energy_per_unit.png").stat().st_size > 10_000
     assert (tmp_path / "figures" / f"tradeoff_{advice.tradeoff['unit']}.png").exists()
     assert "0 cycles simulated" in err and "wall clock" in err
+
+
+@pytest.mark.slow
+def test_the_cached_advice_compiles_nothing_and_imports_no_numba(advice, cache, tmp_path):
+    """Every cycle from the cache: the process never imports numba (its import alone takes
+    most of a second), so the cached advice stays well within its second."""
+    code = ("import sys; from pneumo_twin.cli import main; "
+            f"code = main(['advise', '--no-figures', '--format', 'json', '--cache-dir', "
+            f"{str(cache)!r}, '--output', {str(tmp_path)!r}]); "
+            "assert code == 0, code; "
+            "assert 'numba' not in sys.modules, 'the cached advice imported numba'")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=REPO, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "0 cycles simulated" in result.stderr
+    assert json.loads(result.stdout)["stats"]["simulated"] == 0
 
 
 def test_docstring_examples_run():
