@@ -43,12 +43,11 @@ from pneumo_twin.models.parameters import ActuationUnit, Ambient
 
 __all__ = ["StampedCommand", "CommandQueue", "LiveUnit"]
 
-_TIME = SAMPLE_COLUMNS.index("time")
-_MASS_ALPHA = SAMPLE_COLUMNS.index("supply_mass_alpha")
-_MASS_BETA = SAMPLE_COLUMNS.index("supply_mass_beta")
-_FLOW_ALPHA = SAMPLE_COLUMNS.index("valve_flow_alpha")
-_FLOW_BETA = SAMPLE_COLUMNS.index("valve_flow_beta")
-_COMMAND = SAMPLE_COLUMNS.index("valve_command")
+# the sample columns a draw row is made of
+_TIME, _MASS_ALPHA, _MASS_BETA, _FLOW_ALPHA, _FLOW_BETA, _COMMAND = (
+    SAMPLE_COLUMNS.index(name) for name in ("time", "supply_mass_alpha", "supply_mass_beta",
+                                             "valve_flow_alpha", "valve_flow_beta",
+                                             "valve_command"))
 
 
 @dataclass(frozen=True, order=True)
