@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import math
 import random
+import subprocess
+import sys
 
 import pytest
 
@@ -284,3 +286,9 @@ def test_the_supply_replay_feeds_every_sample_once(setting):
         expected.update(0.9 * pressure, expected.temperature, period)
     assert (live.filter.pressure, live.filter.temperature) == pytest.approx(
         (expected.pressure, expected.temperature), rel=1e-12)
+
+
+def test_the_live_unit_imports_without_ros():
+    code = ("import sys; sys.modules['rclpy'] = None; sys.modules['pneumo_msgs'] = None; "
+            "import pneumo_twin.models.live_unit")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
