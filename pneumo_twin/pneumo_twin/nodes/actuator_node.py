@@ -121,7 +121,9 @@ class ActuatorNode(TwinNode):
                              sample_period=self.draw_period,
                              relative_tolerance=values["relative_tolerance"])
         self.model = self.live.model
-        warm_up(supply=False, clear_stale=False)   # load the compiled kernels, not in a tick
+        # Load the compiled kernels now, not in the first tick. A stale cache is cleared by
+        # scripts/setup and the test session, not by node processes starting side by side.
+        warm_up(supply=False, clear_stale=False)
         self.clock = ModelClock(self)
         self._supply_messages = 0
         self._draw_samples = []       # rows (time, cumulative, flow) not yet published
