@@ -216,8 +216,7 @@ def grid_figure(study, path, *, window=0.12):
     -------
     pathlib.Path
     """
-    from pneumo_twin.studies.extended import LIVE_TICK
-
+    from pneumo_twin.studies.extended_sensitivity import LIVE_TICK
     from pneumo_twin.studies.figures import _pyplot, _save
 
     plt = _pyplot()

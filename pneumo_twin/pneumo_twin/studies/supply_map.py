@@ -145,11 +145,11 @@ def run_supply_map(plant, case=MAP_CASE, *, accounting="chamber_beta_discharge",
     cycle = extended.parse_case_label(case)
     if specific_energy is None:
         specific_energy = specific_energy_of(plant)
-    dtva, _ = extended._dtva_results(plant, [cycle], dtva_cache_dir, use_cache, workers)
+    dtva, _ = extended.dtva_records(plant, [cycle], dtva_cache_dir, use_cache, workers)
     records, stats = extended.run_extended([spec for _, _, spec in points],
                                            cache_dir=cache_dir, use_cache=use_cache,
                                            workers=workers, progress=progress)
-    extended._raise_failures(records + [dict(dtva[0], label=case)])
+    extended.raise_failures(records + [dict(dtva[0], label=case)])
     rows = []
     for (axis, value, spec), record in zip(points, records):
         row = extended.comparison_row(cycle, record, dtva[0], accounting=accounting,
