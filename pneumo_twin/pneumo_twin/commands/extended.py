@@ -25,6 +25,11 @@ supply-pipe bore (4 to 12 mm) and the vessel volume (0 to 20 L) each varied alon
 grid (``--map-grid-spacing``); it writes ``supply_map.json``, ``supply_map.md``,
 ``figures/supply_map.png`` and ``figures/supply_map_ratio.png``.
 
+``--fit-figure-21`` fits the rig's unstated supply to the paper's Figure 21 instead and runs
+the cases on the fitted supply and on the plant as given
+(:mod:`pneumo_twin.commands.extended_fit`): ``figure21_fit.json``, ``figure21_fit.md``,
+``plant_figure21.yaml`` and ``figures/figure21_fit.png``.
+
 Results are cached (``<cache-dir>/extended/<hash>.json``; the DTVA runs in
 ``<cache-dir>/sweep/``, shared with ``pneumo-twin sweep``); ``--no-cache`` reruns. Progress
 and timing go to stderr; errors are one line.
@@ -90,6 +95,9 @@ def add_arguments(parser):
                         help="case of the supply map (default: A_331)")
     parser.add_argument("--map-grid-spacing", type=float, default=0.04, metavar="M",
                         help="pipe cell width of the supply map [m] (default: 0.04)")
+    parser.add_argument("--fit-figure-21", action="store_true",
+                        help="fit the rig's unstated supply (and the experiment's throttle) "
+                             "to the paper's Figure 21, then the Section 4.2 table with it")
     parser.add_argument("--no-cache", action="store_true",
                         help="simulate everything again (the cache is refreshed)")
     parser.add_argument("--cache-dir", default=os.path.join("out", "cache"), metavar="DIR",
@@ -167,6 +175,10 @@ def run(args):
               "workers": args.workers}
     if args.map:
         return _run_map(args, plant, common, cache_root, started)
+    if args.fit_figure_21:
+        from pneumo_twin.commands.extended_fit import run_fit
+
+        return run_fit(args, plant, common, cache_root, started, _Progress)
     grid = filters = None
     try:
         cycles = [extended.parse_case_label(case) for case in cases]
