@@ -141,3 +141,19 @@ def test_the_fit_round_trips_through_the_config_loader(gauge_fit):
     reread = load_plant_text(text, source="plant_figure21.yaml")
     assert {u.supply_pipe.inner_diameter for u in reread.machines[0].units} == {
         gauge_fit["parameters"].supply_pipe_diameter}
+
+
+def test_coupling_alternation_measures_a_period_two_oscillation():
+    rng = np.random.default_rng(2)
+    t = np.arange(0.0, 0.6, 1e-3)
+    for _ in range(20):
+        amplitude = rng.uniform(1e3, 2e5)
+        smooth = 5e5 + 1e5 * np.sin(2 * np.pi * t / rng.uniform(0.05, 0.5))
+        history = {"time": t, "supply_pressure": smooth + amplitude * (-1.0) ** np.arange(len(t))}
+        features = {"t_end_stop": 0.3}
+        measured = supply_fit.coupling_alternation(history, features)
+        for part in ("stroke", "after"):
+            assert measured[part] == pytest.approx(amplitude, rel=0.02, abs=200.0)
+        resolved = supply_fit.coupling_alternation({"time": t, "supply_pressure": smooth},
+                                                   features)
+        assert max(resolved.values()) < 200.0

@@ -19,9 +19,10 @@ RigParameters
     effective bore of the vessel -> valve line.
 figure21_target
     The target features and their standard uncertainties for a reading (gauge or absolute).
-first_stroke, alpha_features
-    The extended model's first forward stroke from rest (time histories) and its three
-    features (peak before the dip, minimum during the stroke, value at the window's end).
+first_stroke, alpha_features, coupling_alternation
+    The extended model's first forward stroke from rest (time histories), its three
+    features (peak before the dip, minimum during the stroke, value at the window's end) and
+    the block-to-block alternation of its valve-inlet pressure (a coupling artefact).
 fit_figure21
     The least-squares fit, its uncertainties (from the Jacobian, target uncertainties
     propagated), the residual, and the sensitivity of the features to the parameters left
@@ -80,7 +81,8 @@ from pneumo_twin.studies.extended_run import extended_specs
 
 __all__ = ["FIT_CASE", "FIT_WINDOW", "FIT_GRID_SPACING", "READINGS", "DESCRIBED_PEAK",
            "DESCRIBED_DIP", "TEXT_RESOLUTION", "NOMINAL_RESOLUTION", "RigParameters",
-           "figure21_target", "first_stroke", "alpha_features", "fit_figure21",
+           "figure21_target", "first_stroke", "alpha_features", "coupling_alternation",
+           "fit_figure21",
            "case_throttle_conductance",
            "fitted_plant", "fitted_plant_yaml", "figure21_figure", "fit_markdown",
            "section_42_markdown"]
@@ -317,6 +319,27 @@ def alpha_features(history, *, moving_threshold=1e-3):
             "t_end_stop": float(t[end]), "rise_time": float(t[peak]), "climb_time": climb}
 
 
+def coupling_alternation(history, features):
+    """The block-to-block alternation of the valve-inlet pressure [Pa], during the stroke
+    (switch to forward end-stop) and after it.
+
+    The RMS of the second difference of p_s over consecutive coupling blocks, divided by 4:
+    the amplitude a of a period-two oscillation +-a, and near 0 for a history the blocks
+    resolve. A choking supply pipe can make the line coupling alternate between a choked and
+    an open block; the chamber pressures average it, the feature values do not show it, so the
+    fit reports it.
+    """
+    p = np.asarray(history["supply_pressure"])
+    end = int(np.searchsorted(np.asarray(history["time"]), features["t_end_stop"]))
+
+    def amplitude(part):
+        if len(part) < 3:
+            return 0.0
+        return float(np.sqrt(np.mean((part[2:] - 2.0 * part[1:-1] + part[:-2]) ** 2)) / 4.0)
+
+    return {"stroke": amplitude(p[:end + 1]), "after": amplitude(p[end:])}
+
+
 def _feature_vector(features):
     return np.array([features[name] for name in _FEATURES])
 
@@ -365,7 +388,9 @@ def fit_figure21(plant, reading="gauge", *, start=None, case=FIT_CASE, window=FI
         fit), ``residual_Pa`` (model - target per feature), ``normalised_residual``,
         ``chi_square`` (sum of squares of the normalised residual), ``degrees_of_freedom``,
         ``evaluations``, ``status`` and ``message`` of the optimiser, ``history`` (the fitted
-        stroke), ``check_grid_spacing_m`` and ``check_features`` (the fitted stroke on it),
+        stroke), ``coupling_alternation_Pa`` (:func:`coupling_alternation` of it),
+        ``check_grid_spacing_m``, ``check_features`` and ``check_coupling_alternation_Pa``
+        (the fitted stroke on the check grid),
         ``sensitivity`` (per parameter left out: the change of each feature [Pa]),
         ``elapsed`` [s].
     """
@@ -421,10 +446,14 @@ def fit_figure21(plant, reading="gauge", *, start=None, case=FIT_CASE, window=FI
         "evaluations": len(evaluations), "status": int(result.status),
         "message": str(result.message), "history": history,
     }
+    outcome["coupling_alternation_Pa"] = coupling_alternation(history, features)
     if check_grid_spacing is not None:
+        check = first_stroke(plant, parameters, case=case, window=window,
+                             grid_spacing=check_grid_spacing)
         outcome["check_grid_spacing_m"] = float(check_grid_spacing)
-        outcome["check_features"] = alpha_features(first_stroke(
-            plant, parameters, case=case, window=window, grid_spacing=check_grid_spacing))
+        outcome["check_features"] = alpha_features(check)
+        outcome["check_coupling_alternation_Pa"] = coupling_alternation(
+            check, outcome["check_features"])
     if sensitivity:
         outcome["sensitivity"] = _sensitivity(plant, parameters, features, case=case,
                                               window=window, grid_spacing=grid_spacing)
@@ -590,15 +619,22 @@ def fit_markdown(fits):
                      f" | {1e3 * f['rise_time']:.0f} | {1e3 * f['climb_time']:.0f} |")
     if any("check_features" in fit for fit in fits):
         lines += ["", "| reading | grid [mm] | peak / dip / final [MPa abs] | change vs the fit's "
-                      "grid [kPa] |", "|---|---|---|---|"]
+                      "grid [kPa] | p_s block alternation, stroke / after [kPa] |",
+                  "|---|---|---|---|---|"]
         for fit in fits:
             if "check_features" not in fit:
                 continue
             check, own = fit["check_features"], fit["features"]
-            lines.append(f"| {fit['reading']} | {1e3 * fit['check_grid_spacing_m']:g} | "
-                         + " / ".join(f"{check[k] / 1e6:.4f}" for k in _FEATURES) + " | "
-                         + " / ".join(f"{(check[k] - own[k]) / 1e3:+.1f}" for k in _FEATURES)
-                         + " |")
+            for grid, features, alternation, change in (
+                    (fit["grid_spacing_m"], own, fit["coupling_alternation_Pa"], False),
+                    (fit["check_grid_spacing_m"], check, fit["check_coupling_alternation_Pa"],
+                     True)):
+                lines.append(
+                    f"| {fit['reading']} | {1e3 * grid:g} | "
+                    + " / ".join(f"{features[k] / 1e6:.4f}" for k in _FEATURES) + " | "
+                    + (" / ".join(f"{(check[k] - own[k]) / 1e3:+.1f}" for k in _FEATURES)
+                       if change else "") + " | "
+                    + f"{alternation['stroke'] / 1e3:.1f} / {alternation['after'] / 1e3:.1f} |")
     if any("sensitivity" in fit for fit in fits):
         lines += ["", "| reading | left at its assumed value | change of peak / dip / final "
                       "[kPa] |", "|---|---|---|"]
