@@ -23,7 +23,9 @@ node runs it live). ``--filter-study`` reruns the cases with the coupling's supp
 (``--map-case``, default A_331) with the regulator's sonic conductance (1e-9 to 1e-6), the
 supply-pipe bore (4 to 12 mm) and the vessel volume (0 to 20 L) each varied alone, on a 40 mm
 grid (``--map-grid-spacing``); it writes ``supply_map.json``, ``supply_map.md``,
-``figures/supply_map.png`` and ``figures/supply_map_ratio.png``.
+``figures/supply_map.png`` and ``figures/supply_map_ratio.png``. ``--map-2d`` runs the
+two-axis map instead (every regulator conductance 1e-9, 3e-9, 1e-8, 1e-7 with every bore 4, 6,
+8 mm): ``supply_map_2d.json``, ``supply_map_2d.md``, ``figures/supply_map_2d.png``.
 
 ``--fit-figure-21`` fits the rig's unstated supply to the paper's Figure 21 instead and runs
 the cases on the fitted supply and on the plant as given
@@ -91,6 +93,9 @@ def add_arguments(parser):
     parser.add_argument("--map", action="store_true",
                         help="run the supply map instead: overestimation and DTVA error over "
                              "regulator conductance, supply-pipe bore and vessel volume")
+    parser.add_argument("--map-2d", action="store_true",
+                        help="run the two-axis supply map instead: weak regulator combined "
+                             "with a narrow supply pipe (4, 6, 8 mm x 1e-9 to 1e-7)")
     parser.add_argument("--map-case", default="A_331", metavar="X_ijk",
                         help="case of the supply map (default: A_331)")
     parser.add_argument("--map-grid-spacing", type=float, default=0.04, metavar="M",
@@ -173,6 +178,8 @@ def run(args):
     cache_root = Path(args.cache_dir)
     common = {"cache_dir": cache_root / "extended", "use_cache": not args.no_cache,
               "workers": args.workers}
+    if args.map_2d:
+        return _run_map_2d(args, plant, common, cache_root, started)
     if args.map:
         return _run_map(args, plant, common, cache_root, started)
     if args.fit_figure_21:
@@ -295,5 +302,42 @@ def _run_map(args, plant, common, cache_root, started):
     print(text if args.format == "json" else markdown)
     print(f"supply map: {len(rows)} points: {stats['simulated']} simulated, {stats['cached']} "
           f"from the cache; wall clock {time.perf_counter() - started:.1f} s; "
+          f"{len(written)} figures; output in {output}/", file=sys.stderr)
+    return 0
+
+
+def _run_map_2d(args, plant, common, cache_root, started):
+    """``--map-2d``: the two-axis supply map's runs, table, JSON and figure."""
+    from pneumo_twin.errors import DomainError, SimulationError
+    from pneumo_twin.studies import supply_map
+
+    if not 0.0 < args.map_grid_spacing <= 0.5:
+        fail(f"--map-grid-spacing {args.map_grid_spacing!r}: must be in (0, 0.5] m")
+    try:
+        rows, stats = supply_map.run_supply_map_2d(
+            plant, args.map_case, accounting=args.accounting,
+            grid_spacing=args.map_grid_spacing, coupling=args.coupling,
+            dtva_cache_dir=cache_root / "sweep", progress=_Progress("supply map 2d"), **common)
+    except (DomainError, SimulationError) as error:
+        fail(error)
+    output = Path(args.output)
+    output.mkdir(parents=True, exist_ok=True)
+    markdown = (f"Two-axis supply map of {args.map_case} (accounting {args.accounting}, grid "
+                f"{1e3 * args.map_grid_spacing:g} mm, {args.coupling} coupling)\n\n"
+                + supply_map.map_2d_markdown(rows))
+    document = {"plant": plant.name, "case": args.map_case, "accounting": args.accounting,
+                "grid_spacing_m": args.map_grid_spacing, "coupling": args.coupling,
+                "dtva_error_limit_pct": supply_map.DTVA_ERROR_LIMIT_PCT, "points": rows,
+                "stats": stats}
+    written = []
+    if not args.no_figures:
+        written.append(supply_map.supply_map_2d_figure(
+            rows, output / "figures" / "supply_map_2d.png"))
+    text = json.dumps(document, indent=1)
+    (output / "supply_map_2d.json").write_text(text + "\n", encoding="utf-8")
+    (output / "supply_map_2d.md").write_text(markdown + "\n", encoding="utf-8")
+    print(text if args.format == "json" else markdown)
+    print(f"supply map 2d: {len(rows)} points: {stats['simulated']} simulated, "
+          f"{stats['cached']} from the cache; wall clock {time.perf_counter() - started:.1f} s; "
           f"{len(written)} figures; output in {output}/", file=sys.stderr)
     return 0

@@ -21,6 +21,10 @@ supply_map_figure, supply_ratio_figure
     The two trends over each axis; DTVA's error over the conductance ratio (the rule of thumb).
 map_markdown
     The map as a Markdown table.
+MAP_2D_REGULATOR_CONDUCTANCES, MAP_2D_SUPPLY_BORES, map_2d_points, run_supply_map_2d,
+supply_map_2d_figure, map_2d_markdown
+    The two-axis map: a weak regulator combined with a narrow supply pipe (every pair), its
+    figure and table.
 
 The trends the physics predicts (tested): a supply starved far below the valve's demand (weak
 regulator, narrow pipe, no vessel) lowers the chamber pressures during the strokes, so the
@@ -43,8 +47,10 @@ from pneumo_twin.studies import extended
 
 __all__ = ["MAP_REGULATOR_CONDUCTANCES", "MAP_SUPPLY_BORES", "MAP_VESSEL_VOLUMES",
            "MAP_GRID_SPACING", "MAP_CASE", "NO_VESSEL_VOLUME", "DTVA_ERROR_LIMIT_PCT",
+           "MAP_2D_REGULATOR_CONDUCTANCES", "MAP_2D_SUPPLY_BORES", "TWO_AXES",
            "supply_conductance", "supply_conductance_ratio", "map_points", "run_supply_map",
-           "supply_map_figure", "supply_ratio_figure", "map_markdown"]
+           "map_2d_points", "run_supply_map_2d", "supply_map_figure", "supply_ratio_figure",
+           "supply_map_2d_figure", "map_markdown", "map_2d_markdown"]
 
 MAP_REGULATOR_CONDUCTANCES = (1e-9, 1e-8, 3e-8, 1e-7, 1e-6)
 """Regulator sonic conductances of the map [m^3/(s Pa)]."""
@@ -63,6 +69,15 @@ MAP_GRID_SPACING = 0.04
 
 MAP_CASE = "A_331"
 """The map's case: the most dynamic of the Section 4.2 cases."""
+
+MAP_2D_REGULATOR_CONDUCTANCES = (1e-9, 3e-9, 1e-8, 1e-7)
+"""Regulator sonic conductances of the two-axis map [m^3/(s Pa)]."""
+
+MAP_2D_SUPPLY_BORES = (0.004, 0.006, 0.008)
+"""Supply-pipe bores of the two-axis map [m]: narrow (chokes) to the plant's."""
+
+TWO_AXES = "regulator_conductance_and_supply_bore"
+"""The ``axis`` of a two-axis map row."""
 
 _AXES = ("regulator_conductance", "supply_bore", "vessel_volume")
 
@@ -139,9 +154,67 @@ def run_supply_map(plant, case=MAP_CASE, *, accounting="chamber_beta_discharge",
     stats : dict
         :func:`~pneumo_twin.studies.extended.run_extended` stats.
     """
+    points = map_points(plant, case, **options)
+    return _run_points(plant, case, points, accounting=accounting,
+                       specific_energy=specific_energy, cache_dir=cache_dir,
+                       dtva_cache_dir=dtva_cache_dir, use_cache=use_cache, workers=workers,
+                       progress=progress)
+
+
+def map_2d_points(plant, case=MAP_CASE, *, regulator_conductances=MAP_2D_REGULATOR_CONDUCTANCES,
+                  supply_bores=MAP_2D_SUPPLY_BORES, grid_spacing=MAP_GRID_SPACING, **options):
+    """``[(axis, (conductance, bore), ExtendedSpec)]``: every regulator conductance combined
+    with every supply-pipe bore, the rest of the plant's machine kept.
+
+    Parameters
+    ----------
+    plant : Plant
+    case : str
+    regulator_conductances, supply_bores : sequence of float
+        [m^3/(s Pa)], [m].
+    grid_spacing : float
+        Pipe grid [m].
+    **options
+        Further :class:`~pneumo_twin.studies.extended.ExtendedSpec` fields.
+    """
+    cycle = extended.parse_case_label(case)
+    (_, base), = extended.extended_specs(plant, [cycle], grid_spacing=grid_spacing,
+                                        trace=False, **options)
+    points = []
+    for bore in supply_bores:
+        for conductance in regulator_conductances:
+            machine = _varied(_varied(base.machine, "supply_bore", bore),
+                              "regulator_conductance", conductance)
+            one = dataclasses.replace(base.plant, machines=(machine,))
+            points.append((TWO_AXES, (float(conductance), float(bore)),
+                           dataclasses.replace(base, plant=one)))
+    return points
+
+
+def run_supply_map_2d(plant, case=MAP_CASE, *, accounting="chamber_beta_discharge",
+                      specific_energy=None, cache_dir=extended.DEFAULT_CACHE_DIR,
+                      dtva_cache_dir=extended.SWEEP_CACHE_DIR, use_cache=True, workers=None,
+                      progress=None, **options):
+    """Run the two-axis map (regulator conductance x supply bore); one row per point.
+
+    Parameters and returns as :func:`run_supply_map` (``**options``: :func:`map_2d_points`
+    keywords); each row's ``value`` is the regulator conductance [m^3/(s Pa)] and its
+    ``supply_bore`` the bore [m].
+    """
+    points = map_2d_points(plant, case, **options)
+    rows, stats = _run_points(plant, case, points, accounting=accounting,
+                              specific_energy=specific_energy, cache_dir=cache_dir,
+                              dtva_cache_dir=dtva_cache_dir, use_cache=use_cache,
+                              workers=workers, progress=progress)
+    for row, (_, (conductance, bore), _) in zip(rows, points):
+        row["value"], row["supply_bore"] = conductance, bore
+    return rows, stats
+
+
+def _run_points(plant, case, points, *, accounting, specific_energy, cache_dir,
+                dtva_cache_dir, use_cache, workers, progress):
     from pneumo_twin.studies.paper_sweep import specific_energy_of
 
-    points = map_points(plant, case, **options)
     cycle = extended.parse_case_label(case)
     if specific_energy is None:
         specific_energy = specific_energy_of(plant)
@@ -251,6 +324,65 @@ def map_markdown(rows):
         value = f"{r['value']:.0e}" if log else f"{r['value'] * scale:g}"
         lines.append(
             f"| {r['axis'].replace('_', ' ')} | {value} | {r['conductance_ratio']:.3g} | "
+            f"{r['E_c_extended_J']:.1f} | {r['E_c_dtva_J']:.1f} | {r['dtva_error_pct']:+.2f} | "
+            f"{r['overestimation_pct']:+.2f} | {r['forward_motion_time_extended_s']:.3f} / "
+            f"{r['forward_motion_time_dtva_s']:.3f} | {r['p_s_min_Pa'] / 1e6:.3f} | "
+            f"{r['vessel_pressure_min_Pa'] / 1e6:.3f} | "
+            f"{'yes' if r['periodic'] else 'no'} ({r['cycles_extended']}) |")
+    return "\n".join(lines)
+
+
+def supply_map_2d_figure(rows, path):
+    """The two-axis map: DTVA's error, the overestimation and the forward stroke over the
+    regulator conductance, one line per supply bore; DTVA's error over ``C_supply / C_valve``
+    (PNG)."""
+    from pneumo_twin.studies.figures import _pyplot, _save
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
+    bores = sorted({r["supply_bore"] for r in rows})
+    colors = ("#c0392b", "#e67e22", "#2471a3", "#27ae60", "#8e44ad")
+    for n, bore in enumerate(bores):
+        chosen = sorted((r for r in rows if r["supply_bore"] == bore), key=lambda r: r["value"])
+        c = [r["value"] for r in chosen]
+        style = dict(color=colors[n % len(colors)], marker="o", label=f"{1e3 * bore:g} mm")
+        axes[0].plot(c, [r["dtva_error_pct"] for r in chosen], **style)
+        axes[1].plot(c, [r["overestimation_pct"] for r in chosen], **style)
+        axes[2].plot(c, [r["forward_motion_time_extended_s"] for r in chosen], **style)
+        axes[3].plot([r["conductance_ratio"] for r in chosen],
+                     [r["dtva_error_pct"] for r in chosen], ls="none", **style)
+    dtva_stroke = rows[0]["forward_motion_time_dtva_s"]
+    axes[2].axhline(dtva_stroke, color="0.4", ls="--", lw=0.8, label="DTVA")
+    axes[2].set_ylim(min(0.99 * dtva_stroke, axes[2].get_ylim()[0]), axes[2].get_ylim()[1])
+    for ax, label in zip(axes, ("DTVA error vs extended [%]",
+                                "steady-state overestimation vs extended [%]",
+                                "forward stroke, extended [s]", "DTVA error vs extended [%]")):
+        ax.set_xscale("log")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[:3]:
+        ax.set_xlabel("regulator sonic conductance [m$^3$/(s Pa)]")
+    axes[3].set_xlabel("C_supply / C_valve [-] (regulator and pipe in series)")
+    for ax in (axes[0], axes[3]):
+        ax.axhline(DTVA_ERROR_LIMIT_PCT, color="0.3", lw=0.8, ls=":")
+        ax.axhline(-DTVA_ERROR_LIMIT_PCT, color="0.3", lw=0.8, ls=":")
+    axes[0].legend(title="supply bore", fontsize=8)
+    axes[2].legend(fontsize=8)
+    fig.suptitle("Weak regulator and narrow supply pipe combined (dotted: the 5 % warning)",
+                 fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def map_2d_markdown(rows):
+    """The two-axis map as a Markdown table."""
+    lines = ["| regulator C [m^3/(s Pa)] | supply bore [mm] | C_supply / C_valve | "
+             "E_c extended [J] | E_c DTVA [J] | DTVA error [%] | overestimation [%] | "
+             "forward stroke ext / DTVA [s] | p_s min [MPa] | vessel min [MPa] | periodic |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (r["supply_bore"], r["value"])):
+        lines.append(
+            f"| {r['value']:.0e} | {1e3 * r['supply_bore']:g} | {r['conductance_ratio']:.3g} | "
             f"{r['E_c_extended_J']:.1f} | {r['E_c_dtva_J']:.1f} | {r['dtva_error_pct']:+.2f} | "
             f"{r['overestimation_pct']:+.2f} | {r['forward_motion_time_extended_s']:.3f} / "
             f"{r['forward_motion_time_dtva_s']:.3f} | {r['p_s_min_Pa'] / 1e6:.3f} | "
