@@ -68,9 +68,9 @@ DEFAULT_LINE_COUPLING_INTERVAL = 5e-4
 block late (first-order hold), so the block is a delay; see ``line_coupling_interval`` and the
 block study in ``docs/extended.md``."""
 
-LINE_BLOCK_CELLS = 7
+LINE_BLOCK_CELLS = 6
 """Longest line-coupling block in supply-grid transits, ``LINE_BLOCK_CELLS * dx / MAX_WAVE_SPEED``
-(0.5 ms on the 40 mm live grid, 0.125 ms on the paper's 10 mm).
+(0.43 ms on the 40 mm live grid, 0.11 ms on the paper's 10 mm).
 
 Why: the network reflects the wave arriving at a pipe end at once, while the unit answers the
 wave of one block earlier, so the end's reflection is ``1 - 2 beta exp(-i omega h)`` with

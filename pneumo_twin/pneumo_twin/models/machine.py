@@ -44,7 +44,10 @@ from pneumo_twin.models.supply_network import build_supply
 from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.models.work_cycle import WorkCycleController
 
-__all__ = ["MachineCoSimulation", "MachineResult", "simulate_machine"]
+__all__ = ["MachineCoSimulation", "MachineResult", "simulate_machine", "WAVE_HOLDS"]
+
+WAVE_HOLDS = ("first_order", "zero_order")
+"""How a unit sees the line coupling's wave pressure over a block (``MachineCoSimulation``)."""
 
 
 # --- the co-simulation ----------------------------------------------------------------------
@@ -173,6 +176,11 @@ class MachineCoSimulation:
         from it).
     output_interval : float, optional
         Sampling interval of the units' block samples [s]; None for none.
+    wave_hold : {"first_order", "zero_order"}
+        How a unit sees the line coupling's wave pressure over a block (``WAVE_HOLDS``):
+        ``first_order`` (default), linear from the previous block's value to this block's;
+        ``zero_order``, this block's value held (the former scheme, kept for the block study
+        of ``docs/extended.md``).
 
     Raises
     ------
@@ -185,7 +193,11 @@ class MachineCoSimulation:
                  units=None, start_times=None,
                  supply_filter_time=DEFAULT_SUPPLY_FILTER_TIME, history_interval=0.01,
                  relative_tolerance=1e-5, supply_options=None, coupling=DEFAULT_COUPLING,
-                 controllers=None, observer=None, output_interval=None):
+                 controllers=None, observer=None, output_interval=None,
+                 wave_hold="first_order"):
+        if wave_hold not in WAVE_HOLDS:
+            raise DomainError("wave_hold", wave_hold, "one of " + ", ".join(WAVE_HOLDS))
+        self.wave_hold = wave_hold
         if isinstance(machine, str):
             machine = _machine_by_name(plant, machine)
         if supply_model is not None and supply_model != machine.supply_model:
@@ -296,9 +308,12 @@ class MachineCoSimulation:
             if line:    # the pipes' incoming waves, p_s = p_w - Z q, p_w ramped over the block
                 wave, temperature, impedance = self.supply.line_coupling_state()
                 wave = np.array(wave, dtype=float)
-                previous = self._previous_wave if self._previous_wave is not None else wave
-                pressure, end_pressure = previous, wave
-                self._previous_wave = wave
+                if self.wave_hold == "zero_order":
+                    pressure = wave
+                else:
+                    previous = self._previous_wave if self._previous_wave is not None else wave
+                    pressure, end_pressure = previous, wave
+                    self._previous_wave = wave
             else:       # the filtered valve-inlet pressure, held
                 pressure, temperature, impedance = (self._pressure, self._temperature,
                                                     held_impedance)

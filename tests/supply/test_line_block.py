@@ -1,0 +1,70 @@
+"""The line coupling's block: the delayed incoming wave must not pump the supply pipes' ringing,
+on every grid the default block rule (``coupling.line_coupling_interval``) is applied to."""
+
+import numpy as np
+import pytest
+
+from pneumo_twin.config import default_config_path, load_plant
+from pneumo_twin.models.coupling import line_coupling_interval
+from pneumo_twin.models.machine import MachineCoSimulation
+
+DURATION = 1.2          # [s]: the first cycle of every unit and the ringing after it
+SETTLED = 0.5           # [s] ringing measured after this
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return load_plant(default_config_path())
+
+
+def _run(plant, grid, block=None, wave_hold="first_order"):
+    machine = plant.machines[0]
+    simulation = MachineCoSimulation(plant, machine, history_interval=None, grid_spacing=grid,
+                                     coupling_interval=block, wave_hold=wave_hold)
+    waves = []
+    while simulation.time < DURATION - 1e-9:
+        simulation.advance(simulation.coupling_interval)
+        waves.append(simulation.supply.line_coupling_state()[0].copy())
+    waves = np.array(waves)
+    time = simulation.coupling_interval * np.arange(1, len(waves) + 1)
+    # ringing: the wave pressure's deviation from its 10 ms moving mean, after SETTLED
+    width = max(1, int(round(0.01 / simulation.coupling_interval)))
+    kernel = np.ones(width) / width
+    ringing = []
+    for column in waves.T:
+        deviation = (column - np.convolve(column, kernel, mode="same"))[width:-width]
+        ringing.append(float(deviation[time[width:-width] > SETTLED].std()))
+    drawn = {name: model.totals.supply_mass
+             for name, model in zip(simulation.unit_names, simulation.models)}
+    return simulation.coupling_interval, np.array(ringing), drawn
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("grid", [0.04, 0.01])   # the live grid and the paper's
+def test_the_default_block_leaves_the_ringing_and_the_masses_of_half_the_block(plant, grid):
+    block, ringing, drawn = _run(plant, grid)
+    assert block == pytest.approx(line_coupling_interval(plant.machines[0], grid))
+    half, ringing_half, drawn_half = _run(plant, grid, block=block / 2)
+    assert half == pytest.approx(block / 2)
+    assert np.all(ringing < 1.25 * ringing_half), (ringing, ringing_half)
+    for name, mass in drawn.items():        # each unit's air drawn over the run
+        assert mass == pytest.approx(drawn_half[name], rel=1.5e-3), name
+
+
+@pytest.mark.slow
+def test_a_held_wave_over_1_ms_pumps_the_ringing_the_ramp_does_not(plant):
+    """The mechanism the block rule guards against (reflection 1 - 2 beta exp(-i omega h)): the
+    zero-order hold over 1 ms blocks on the 40 mm grid rings at least twice as hard as the
+    converged coupling; the default (first-order, 0.5 ms) within 25 % of it."""
+    _, held, _ = _run(plant, 0.04, block=1e-3, wave_hold="zero_order")
+    _, default, _ = _run(plant, 0.04)
+    _, fine, _ = _run(plant, 0.04, block=1.25e-4)
+    assert np.all(held > 2.0 * fine), (held, fine)
+    assert np.all(default < 1.25 * fine), (default, fine)
+
+
+def test_an_unknown_wave_hold_is_refused(plant):
+    from pneumo_twin.errors import DomainError
+
+    with pytest.raises(DomainError, match="wave_hold"):
+        MachineCoSimulation(plant, plant.machines[0], wave_hold="cubic")
