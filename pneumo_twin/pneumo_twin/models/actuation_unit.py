@@ -141,12 +141,10 @@ class AirTotals:
     @classmethod
     def from_state(cls, time: float, state: np.ndarray) -> AirTotals:
         """Totals from the 22-slot integrator state at ``time`` [s]."""
-        quadratures = [float(value) for value in state[kernel.N_CORE:kernel.N_STATE]]
-        return cls(float(time), *quadratures,
-                   float(state[kernel.S_MASS_CHAMBER_ALPHA]),
-                   float(state[kernel.S_MASS_PIPE_ALPHA]),
-                   float(state[kernel.S_MASS_CHAMBER_BETA]),
-                   float(state[kernel.S_MASS_PIPE_BETA]))
+        values = state.tolist()     # Python floats
+        return cls(float(time), *values[kernel.N_CORE:kernel.N_STATE],
+                   values[kernel.S_MASS_CHAMBER_ALPHA], values[kernel.S_MASS_PIPE_ALPHA],
+                   values[kernel.S_MASS_CHAMBER_BETA], values[kernel.S_MASS_PIPE_BETA])
 
     @property
     def supply_mass(self) -> float:
@@ -247,6 +245,9 @@ class BlockResult:
     def supply_mass(self) -> float:
         """Mass drawn through the supply port during the block [kg]."""
         return self.change.supply_mass
+
+
+_NO_SAMPLES = np.empty((0, kernel.N_SAMPLE_COLUMNS))     # no output interval: nothing written
 
 
 def _is_command_value(valve_command):
@@ -732,7 +733,7 @@ class ActuationUnitModel:
     def _sample_buffer(self, duration, output_interval):
         if output_interval is None:
             self._sample_interval = 0.0
-            return np.empty((0, kernel.N_SAMPLE_COLUMNS))
+            return _NO_SAMPLES
         if not (math.isfinite(output_interval) and output_interval > 0.0):
             raise DomainError("output_interval", output_interval, "> 0 s")
         if output_interval != self._sample_interval:

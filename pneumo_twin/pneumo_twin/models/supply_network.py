@@ -125,6 +125,11 @@ def _step_count(duration, time_step):
 def _draw_matrix(unit_names, unit_mass_flows, steps):
     """Unit draws as ``(rows, n_units)``: one row held over the block, or one row per step."""
     n_units = len(unit_names)
+    if type(unit_mass_flows) is np.ndarray and unit_mass_flows.shape == (n_units,):
+        draws = unit_mass_flows.astype(float).reshape(1, n_units)   # a copy: one held row
+        if not np.isfinite(draws).all():
+            raise DomainError("unit_mass_flows", "non-finite", "finite mass flows [kg/s]")
+        return draws
     if isinstance(unit_mass_flows, dict):
         unknown = sorted(set(unit_mass_flows) - set(unit_names))
         if unknown:
@@ -388,8 +393,8 @@ class SupplyNetwork:
         unit_mass_flows : optional
             The draws the face state is evaluated with (as in ``advance``); default zero.
         """
-        draws = _draw_matrix(self.unit_names, unit_mass_flows if unit_mass_flows is not None
-                             else [0.0] * len(self.unit_names), 1)[0]
+        draws = (np.zeros(len(self.unit_names)) if unit_mass_flows is None
+                 else _draw_matrix(self.unit_names, unit_mass_flows, 1)[0])
         states = [self.network.end_face_state(name, "right", draws) for name in self._pipe_names]
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
