@@ -84,7 +84,7 @@ from pneumo_twin.physics.piston import (FORCE_WINDOW_RAMP, STICTION_VELOCITY,
 __all__ = ["UnitLinesModel", "LinesTotals", "LinesCycle", "LinesRun", "simulate_unit_lines",
            "line_time_step", "LINE_WAVE_SPEED", "TRACE_COLUMNS"]
 
-LINE_WAVE_SPEED = 700.0
+LINE_WAVE_SPEED = 800.0
 """Largest |u| + a the line time step is sized for [m/s] (sonic inflow 2 a* = 627 m/s at
 293 K, with margin)."""
 
@@ -113,7 +113,8 @@ class LinesTotals:
     ``chamber_outflow_mass_*``: gross out of chamber z through its orifice;
     ``stored_mass``: lines and chambers now; ``initial_stored_mass``: at t = 0;
     ``distribution_mass``, ``relief_mass``, ``supply_stored_mass``,
-    ``supply_initial_stored_mass``: the supply network's (zero for a constant p_s).
+    ``supply_initial_stored_mass``: the supply network's (zero for a constant p_s);
+    ``supply_network``: whether there is one.
     """
 
     time: float
@@ -131,6 +132,7 @@ class LinesTotals:
     relief_mass: float = 0.0
     supply_stored_mass: float = 0.0
     supply_initial_stored_mass: float = 0.0
+    supply_network: bool = False
 
     @property
     def supply_mass(self) -> float:
@@ -152,6 +154,8 @@ class LinesTotals:
     def supply_balance_error(self) -> float:
         """Distribution inflow - relief - supply-port mass - change of the supply network's
         store [kg] (0 to round-off; 0 for a constant p_s)."""
+        if not self.supply_network:
+            return 0.0
         return (self.distribution_mass - self.relief_mass - self.supply_mass
                 - (self.supply_stored_mass - self.supply_initial_stored_mass))
 
@@ -182,6 +186,10 @@ class UnitLinesModel:
         [s]; default ``line_time_step(grid_spacing)``.
     supply_heat_exchange : HeatExchange, optional
         Wall of the supply network's pipes; default ``machine.supply_pipe_heat_exchange``.
+    line_heat_exchange : HeatExchange, optional
+        Wall of the two lines; default ``unit.heat_exchange`` (the chambers' and the lumped
+        pipes' of DTVA). An isothermal line holds T = T_a in every cell, so its waves travel
+        at sqrt(R T) instead of sqrt(gamma R T).
     line_friction : {"blasius", "haaland", "none"}
         Wall friction of the lines.
     stiction_velocity : float
@@ -196,7 +204,8 @@ class UnitLinesModel:
                  supply_pressure: float | None = None, supply_temperature: float | None = None,
                  machine: Machine | None = None, distribution_pressure: float | None = None,
                  grid_spacing: float = 0.01, time_step: float | None = None,
-                 supply_heat_exchange=None, line_friction: str = "blasius",
+                 supply_heat_exchange=None, line_heat_exchange=None,
+                 line_friction: str = "blasius",
                  stiction_velocity: float = STICTION_VELOCITY,
                  orifice_in_parallel: bool = False, trace_interval: float | None = 1e-3):
         ambient = ambient if ambient is not None else Ambient()
@@ -217,7 +226,8 @@ class UnitLinesModel:
         self.orifice_in_parallel = bool(orifice_in_parallel)
         self.stiction_velocity = float(stiction_velocity)
         heat = unit.heat_exchange
-        net = PipeNetwork(self.time_step, design_mach=0.9)
+        line_heat = line_heat_exchange or heat
+        net = PipeNetwork(self.time_step, design_mach=1.2)
         net.add_reservoir("ambient", ambient.pressure, t_amb)
         if machine is None:
             p_initial = float(supply_pressure)
@@ -248,8 +258,8 @@ class UnitLinesModel:
             line = f"line_{side}"
             net.add_pipe(line, pipe.length, pipe.inner_diameter, grid_spacing=grid_spacing,
                          roughness=pipe.roughness, friction=line_friction,
-                         heat_exchange=heat.mode,
-                         heat_transfer_coefficient=heat.heat_transfer_coefficient,
+                         heat_exchange=line_heat.mode,
+                         heat_transfer_coefficient=line_heat.heat_transfer_coefficient,
                          wall_temperature=t_amb, initial_pressure=pressure,
                          initial_temperature=t_amb)
             net.add_volume(f"chamber_{side}", volume, heat_exchange=chamber_kind,
@@ -382,7 +392,8 @@ class UnitLinesModel:
             supplied, relieved = self.network.regulator_masses("inlet_pipe", "left")
             extra = dict(distribution_mass=supplied, relief_mass=relieved,
                          supply_stored_mass=self._supply_stored_mass(),
-                         supply_initial_stored_mass=self._supply_initial)
+                         supply_initial_stored_mass=self._supply_initial,
+                         supply_network=True)
         return LinesTotals(
             self.time, -float(ef[va, _EF_MASS_A]), -float(ef[vb, _EF_MASS_A]),
             float(ef[va, _EF_MASS_B]), float(ef[vb, _EF_MASS_B]),
