@@ -97,11 +97,14 @@ TRACE_COLUMNS = ("time", "position", "velocity", "chamber_pressure_alpha",
 _SIDES = ("alpha", "beta")
 
 
-def line_time_step(grid_spacing: float) -> float:
-    """Time step of the lines at ``grid_spacing`` [m]: ``dx / LINE_WAVE_SPEED`` [s]."""
+def line_time_step(grid_spacing: float, lengths=()) -> float:
+    """Time step at ``grid_spacing`` [m]: ``dx / LINE_WAVE_SPEED`` [s], dx the narrowest cell
+    of pipes of ``lengths`` [m] (a pipe's width is rounded to divide its length, as in
+    ``PipeNetwork.add_pipe``)."""
     if not (math.isfinite(grid_spacing) and grid_spacing > 0.0):
         raise DomainError("grid_spacing", grid_spacing, "> 0 m")
-    return grid_spacing / LINE_WAVE_SPEED
+    widths = [length / max(3, int(round(length / grid_spacing))) for length in lengths]
+    return min([grid_spacing] + widths) / LINE_WAVE_SPEED
 
 
 @dataclass(frozen=True)
@@ -183,7 +186,7 @@ class UnitLinesModel:
     grid_spacing : float
         Cell width of every pipe [m] (the paper: 10 mm).
     time_step : float, optional
-        [s]; default ``line_time_step(grid_spacing)``.
+        [s]; default ``line_time_step`` of the grid and the pipes' lengths.
     supply_heat_exchange : HeatExchange, optional
         Wall of the supply network's pipes; default ``machine.supply_pipe_heat_exchange``.
     line_heat_exchange : HeatExchange, optional
@@ -221,7 +224,11 @@ class UnitLinesModel:
             raise DomainError("supply_pressure", None, "> 0 Pa (or a machine supply)")
         if machine is not None and distribution_pressure is None:
             raise DomainError("distribution_pressure", None, "> 0 Pa with a machine supply")
-        self.time_step = line_time_step(grid_spacing) if time_step is None else float(time_step)
+        lengths = [unit.pipe_alpha.length, unit.pipe_beta.length]
+        if machine is not None and machine.inlet_pipe is not None and unit.supply_pipe:
+            lengths += [machine.inlet_pipe.length, unit.supply_pipe.length]
+        self.time_step = (line_time_step(grid_spacing, lengths) if time_step is None
+                          else float(time_step))
         self.grid_spacing = float(grid_spacing)
         self.orifice_in_parallel = bool(orifice_in_parallel)
         self.stiction_velocity = float(stiction_velocity)

@@ -60,12 +60,15 @@ DEFAULT_CACHE_DIR = Path("out") / "cache" / "unit_lines"
 _CODE_FILES = ("models/unit_lines.py", "physics/pipe_line/valve_ends.py",
                "physics/pipe_line/_boundary.py", "physics/pipe_line/_maccormack.py",
                "physics/pipe_line/network.py", "physics/chamber.py", "physics/piston.py",
-               "models/work_cycle.py", "studies/unit_lines_study.py")
+               "models/work_cycle.py")
+
+RECORD_VERSION = 1
+"""Version of the ``simulate_lines`` record: raise it when the record's content changes."""
 
 
 def _code_version():
     root = Path(__file__).resolve().parents[1]
-    return f"{__version__}+{source_digest(root, _CODE_FILES)[:12]}"
+    return f"{__version__}+{source_digest(root, _CODE_FILES)[:12]}+r{RECORD_VERSION}"
 
 
 @dataclass(frozen=True)
@@ -103,7 +106,8 @@ def _resample(trace, start, end):
     return {"time": base.tolist(),
             **{name: np.interp(base, time_, trace[:, TRACE_COLUMNS.index(name)]).tolist()
                for name in ("position", "chamber_pressure_alpha", "chamber_pressure_beta",
-                            "valve_inlet_pressure")}}
+                            "valve_inlet_pressure", "throttle_face_pressure_alpha",
+                            "valve_face_pressure_alpha")}}
 
 
 def simulate_lines(spec: LinesSpec) -> dict:
@@ -184,8 +188,10 @@ def _rms(trace, reference, name):
 
 def grid_study(plant, *, cases=CASES, spacings=GRID_SPACINGS, supply="ideal",
                specific_energy=None, cache_dir=DEFAULT_CACHE_DIR, use_cache=True,
-               progress=None):
+               progress=None, min_cycles=4, max_cycles=12):
     """The cases at each cell width; errors against the finest (the last of ``spacings``).
+
+    ``min_cycles``/``max_cycles`` bound each run (``simulate_unit_lines``).
 
     Returns
     -------
@@ -198,7 +204,8 @@ def grid_study(plant, *, cases=CASES, spacings=GRID_SPACINGS, supply="ideal",
     from pneumo_twin.studies.paper_sweep import specific_energy_of
 
     e_m = specific_energy_of(plant) if specific_energy is None else specific_energy
-    specs = [LinesSpec(label, plant, supply=supply, grid_spacing=dx)
+    specs = [LinesSpec(label, plant, supply=supply, grid_spacing=dx, min_cycles=min_cycles,
+                       max_cycles=max_cycles)
              for label in cases for dx in spacings]
     records = run_lines(specs, cache_dir=cache_dir, use_cache=use_cache, progress=progress)
     rows, orders = [], {}
@@ -209,14 +216,16 @@ def grid_study(plant, *, cases=CASES, spacings=GRID_SPACINGS, supply="ideal",
         energies = [e_m * r["chamber_beta_discharge_mass"] for r in group]
         supply_energies = [e_m * r["supply_port_mass"] for r in group]
         rms = [_rms(r["trace"], finest["trace"], "chamber_pressure_alpha") for r in group]
-        for r, e, es, err in zip(group, energies, supply_energies, rms):
+        line_rms = [_rms(r["trace"], finest["trace"], "throttle_face_pressure_alpha")
+                    for r in group]
+        for r, e, es, err, line_err in zip(group, energies, supply_energies, rms, line_rms):
             rows.append({
                 "case": label, "supply": supply, "grid_spacing_m": r["grid_spacing"],
                 "time_step_s": r["time_step"], "cells": r["cells"], "cycles": r["cycles"],
                 "E_c_J": e, "E_c_supply_port_J": es,
                 "E_c_error_pct": 100.0 * (e / energies[-1] - 1.0),
                 "E_c_supply_port_error_pct": 100.0 * (es / supply_energies[-1] - 1.0),
-                "p_calpha_rms_diff_Pa": err,
+                "p_calpha_rms_diff_Pa": err, "p_line_alpha_rms_diff_Pa": line_err,
                 "forward_motion_time_s": r["forward_motion_time"],
                 "max_forward_velocity_m_s": r["max_forward_velocity"],
                 "cpu_s": r["cpu"], "balance_error_kg": r["balance_error"]})
@@ -227,6 +236,9 @@ def grid_study(plant, *, cases=CASES, spacings=GRID_SPACINGS, supply="ideal",
                                     for k in range(n - 2)],
             "p_calpha_history": [math.log2(rms[k] / rms[k + 1]) if rms[k + 1] > 0 else math.nan
                                  for k in range(n - 2)],
+            "p_line_alpha_history": [math.log2(line_rms[k] / line_rms[k + 1])
+                                     if line_rms[k + 1] > 0 else math.nan
+                                     for k in range(n - 2)],
         }
     return {"rows": rows, "orders": orders, "records": records, "specific_energy": e_m}
 
@@ -289,6 +301,21 @@ def _crossing(trace, level):
     return float(t[k - 1] + (level - x[k - 1]) * (t[k] - t[k - 1]) / (x[k] - x[k - 1]))
 
 
+def _at_crossing(trace, level, name):
+    """``name`` when the position first reaches ``level`` [m]."""
+    when = _crossing(trace, level)
+    return float(np.interp(when, trace["time"], trace[name])) if math.isfinite(when) \
+        else math.nan
+
+
+def _first_peak(trace, name, window=0.1):
+    """(peak, the minimum after it) of ``name`` in the first ``window`` s [Pa]."""
+    t = np.asarray(trace["time"])
+    values = np.asarray(trace[name])[t <= window]
+    k = int(np.argmax(values))
+    return float(values[k]), float(values[k:].min())
+
+
 def _difference(model, reference, name, end):
     base = np.arange(0.0, end, TRACE_STEP)
     own = np.interp(base, model["trace"]["time"], model["trace"][name])
@@ -296,14 +323,16 @@ def _difference(model, reference, name, end):
     return float(np.max(np.abs(own - ref))), float(np.sqrt(np.mean((own - ref) ** 2)))
 
 
-MODELS = ("dtva", "extended_lumped", "lines_ideal", "lines_extended")
+MODELS = ("dtva", "extended_lumped", "lines_ideal", "lines_extended",
+          "lines_extended_convective")
 """The models of ``comparison``: DTVA; the extended model (supply network) with DTVA's lumped
-lines; MacCormack lines at constant p_s; MacCormack lines behind the supply network."""
+lines; MacCormack lines at constant p_s; MacCormack lines behind the supply network, with the
+unit's (isothermal) line wall and with a convective one (h = 20 W/(m^2 K))."""
 
 
 def comparison(plant, *, cases=CASES, grid_spacing=COMPARISON_GRID, specific_energy=None,
                cache_dir=DEFAULT_CACHE_DIR, use_cache=True, progress=None):
-    """Each case by the four ``MODELS``; differences against DTVA.
+    """Each case by the ``MODELS``; differences against DTVA.
 
     Returns
     -------
@@ -311,22 +340,26 @@ def comparison(plant, *, cases=CASES, grid_spacing=COMPARISON_GRID, specific_ene
         ``rows``: per case and model, E_c by both accountings and their difference against
         DTVA [%], the forward motion time and its delay [s], the delay of the position's
         half-stroke crossing [s], the largest and RMS p_cbeta difference over the cycle
-        (time from the forward switch) [Pa], p_cbeta at the backward switch [Pa], v_p [m/s];
+        (time from the forward switch) [Pa], p_cbeta at the backward switch and at the
+        half-stroke crossing (its level, the delay left out) [Pa], chamber alpha's first peak
+        (first 0.1 s) and the minimum after it [Pa], v_p [m/s];
         ``models``: the records (with traces).
     """
     from pneumo_twin.studies.extended import case_machine, parse_case_label
     from pneumo_twin.studies.paper_sweep import specific_energy_of
 
     e_m = specific_energy_of(plant) if specific_energy is None else specific_energy
-    specs = [LinesSpec(label, plant, supply=supply, grid_spacing=grid_spacing)
-             for label in cases for supply in ("ideal", "extended")]
+    specs = [LinesSpec(label, plant, supply=supply, grid_spacing=grid_spacing, line_wall=wall)
+             for label in cases for supply, wall in (("ideal", "unit"), ("extended", "unit"),
+                                                      ("extended", "convective"))]
     lines = run_lines(specs, cache_dir=cache_dir, use_cache=use_cache, progress=progress)
     lumped = _extended_lumped(plant, cases, grid_spacing, use_cache)
     rows, models = [], {}
     for i, label in enumerate(cases):
         stroke = case_machine(plant, parse_case_label(label)).units[0].stroke
         by_model = {"dtva": _dtva(plant, label), "extended_lumped": lumped[i],
-                    "lines_ideal": lines[2 * i], "lines_extended": lines[2 * i + 1]}
+                    "lines_ideal": lines[3 * i], "lines_extended": lines[3 * i + 1],
+                    "lines_extended_convective": lines[3 * i + 2]}
         models[label] = by_model
         ref = by_model["dtva"]
         end = min(m["period"] for m in by_model.values())
@@ -346,6 +379,11 @@ def comparison(plant, *, cases=CASES, grid_spacing=COMPARISON_GRID, specific_ene
                 "half_stroke_delay_s": _crossing(record["trace"], 0.5 * stroke) - ref_half,
                 "p_cbeta_max_diff_Pa": worst, "p_cbeta_rms_diff_Pa": rms,
                 "residual_beta_pressure_Pa": record["residual_beta_pressure"],
+                "p_cbeta_at_half_stroke_Pa": _at_crossing(record["trace"], 0.5 * stroke,
+                                                          "chamber_pressure_beta"),
+                "p_calpha_peak_Pa": _first_peak(record["trace"], "chamber_pressure_alpha")[0],
+                "p_calpha_after_peak_min_Pa": _first_peak(record["trace"],
+                                                          "chamber_pressure_alpha")[1],
                 "max_forward_velocity_m_s": record["max_forward_velocity"],
                 "period_s": record["period"]})
     return {"rows": rows, "models": models, "specific_energy": e_m,
@@ -368,11 +406,14 @@ def grid_figure(study, path, *, case="A_331"):
         label = f"{1000 * record['grid_spacing']:g} mm"
         axes[0].plot(t, p, lw=1, label=label)
         window = t <= 0.08
-        axes[1].plot(1000 * t[window], p[window], lw=1, label=label)
+        line = axes[1].plot(1000 * t[window], p[window], lw=1, label=f"{label} chamber")[0]
+        face = np.asarray(record["trace"]["throttle_face_pressure_alpha"]) / 1e6
+        axes[1].plot(1000 * t[window], face[window], lw=0.8, ls="--", color=line.get_color(),
+                     label=f"{label} line end at the throttle")
     axes[0].set(xlabel="time from the forward switch [s]", ylabel="p_calpha [MPa abs]",
                 title=f"{case}: chamber alpha, last cycle")
-    axes[1].set(xlabel="time from the forward switch [ms]", ylabel="p_calpha [MPa abs]",
-                title="first 80 ms")
+    axes[1].set(xlabel="time from the forward switch [ms]", ylabel="pressure [MPa abs]",
+                title="first 80 ms: chamber alpha and line alpha's end")
     for label in sorted({row["case"] for row in study["rows"]}):
         rows = [row for row in study["rows"] if row["case"] == label][:-1]
         dx = [1000 * row["grid_spacing_m"] for row in rows]
@@ -380,11 +421,13 @@ def grid_figure(study, path, *, case="A_331"):
                        label=f"{label} E_c")
         axes[2].loglog(dx, [row["p_calpha_rms_diff_Pa"] / 1e3 for row in rows], "s--",
                        label=f"{label} p_calpha RMS [kPa]")
-    ref = np.array([5.0, 40.0])
-    axes[2].loglog(ref, 0.05 * (ref / 5.0), "k:", lw=1, label="order 1")
-    axes[2].loglog(ref, 0.05 * (ref / 5.0) ** 2, "k-.", lw=1, label="order 2")
+        axes[2].loglog(dx, [row["p_line_alpha_rms_diff_Pa"] / 1e3 for row in rows], "^:",
+                       label=f"{label} line-end RMS [kPa]")
+    ref = np.array([10.0, 40.0])
+    axes[2].loglog(ref, 0.3 * (ref / 10.0), "k:", lw=1, label="order 1")
+    axes[2].loglog(ref, 0.3 * (ref / 10.0) ** 2, "k-.", lw=1, label="order 2")
     axes[2].set(xlabel="cell width [mm]", ylabel="|E_c error| [%] / p_calpha RMS [kPa]",
-                title="against the 5 mm grid")
+                title="against the finest grid")
     for axis in axes:
         axis.grid(True, alpha=0.3)
         axis.legend(fontsize=7)
@@ -395,11 +438,13 @@ def grid_figure(study, path, *, case="A_331"):
 _STYLES = {"dtva": ("k", "--", "DTVA (lumped lines, constant p_s)"),
            "extended_lumped": ("tab:blue", ":", "extended, lumped lines"),
            "lines_ideal": ("tab:orange", "-", "MacCormack lines, constant p_s"),
-           "lines_extended": ("tab:red", "-", "extended, MacCormack lines")}
+           "lines_extended": ("tab:red", "-", "extended, MacCormack lines"),
+           "lines_extended_convective": ("tab:purple", "-.",
+                                         "extended, MacCormack lines, convective wall")}
 
 
 def comparison_figure(result, path, *, case="A_331"):
-    """x(t), p_cbeta(t) and p_calpha(t) of ``case``'s last cycle by the four models."""
+    """x(t), p_cbeta(t) and p_calpha(t) of ``case``'s last cycle by the ``MODELS``."""
     from pneumo_twin.studies.figures import _pyplot, _save
 
     plt = _pyplot()
@@ -508,7 +553,9 @@ def main(argv=None):
                                       "E_c_supply_port_J", "E_c_supply_port_vs_dtva_pct",
                                       "forward_delay_s", "half_stroke_delay_s",
                                       "p_cbeta_max_diff_Pa", "p_cbeta_rms_diff_Pa",
-                                      "residual_beta_pressure_Pa",
+                                      "p_cbeta_at_half_stroke_Pa",
+                                      "residual_beta_pressure_Pa", "p_calpha_peak_Pa",
+                                      "p_calpha_after_peak_min_Pa",
                                       "max_forward_velocity_m_s"]))
     out.mkdir(parents=True, exist_ok=True)
     (out / "unit_lines.json").write_text(json.dumps(document, indent=1, default=str))
