@@ -72,14 +72,14 @@ from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models.parameters import ActuationUnit, Ambient, Machine
 from pneumo_twin.models.work_cycle import WorkCycleController
 from pneumo_twin.physics.chamber import chamber_volumes, chamber_wall_area
-from pneumo_twin.physics.constants import GAS_CONSTANT, ISOCHORIC_HEAT_CAPACITY
 from pneumo_twin.physics.pipe_line import PipeNetwork
 from pneumo_twin.physics.pipe_line._layout import (_EF_C_A, _EF_C_B, _EF_MASS_A, _EF_MASS_B,
                                                    _EF_P, _VF_MASS, _VF_P, _VF_T)
 from pneumo_twin.physics.pipe_line.valve_ends import (NetworkStepper, add_volume_heat,
                                                       connect_valve_ways, resize_volume)
-from pneumo_twin.physics.piston import (FORCE_WINDOW_RAMP, STICTION_VELOCITY,
-                                        force_window_weight, gravity_force)
+from pneumo_twin.physics.piston import (FORCE_WINDOW_RAMP, STICTION_VELOCITY, end_stop_holds,
+                                        force_window_weight, friction_force, gravity_force,
+                                        pneumatic_force)
 
 __all__ = ["UnitLinesModel", "LinesTotals", "LinesCycle", "LinesRun", "simulate_unit_lines",
            "line_time_step", "LINE_WAVE_SPEED", "TRACE_COLUMNS"]
@@ -469,20 +469,21 @@ class UnitLinesModel:
         p_beta = vf[self._chamber[1], _VF_P]
         area_a, area_b = self._areas
         x, v = self.position, self.velocity
-        drive = (p_alpha * area_a - p_beta * area_b - self.ambient.pressure * (area_a - area_b)
+        drive = (pneumatic_force(p_alpha, p_beta, area_a, area_b, self.ambient.pressure)
                  - self._gravity - (self._external_force(x) if self._windows else 0.0))
         events = []
         if self.contact != 0:
-            if self.contact * drive >= -self._coulomb:
+            if end_stop_holds(drive, self.contact, self._coulomb):
                 x_new, v_new = x, 0.0
             else:
                 events.append(("front_release" if self.contact > 0 else "rear_release", t0))
                 self.contact = 0
         if self.contact == 0:
+            friction = float(friction_force(v, self._coulomb, self._viscous,
+                                            self.stiction_velocity))
             slope_tanh = math.tanh(v / self.stiction_velocity)
-            friction = self._coulomb * slope_tanh + self._viscous * v
             slope = (self._coulomb / self.stiction_velocity * (1.0 - slope_tanh * slope_tanh)
-                     + self._viscous)
+                     + self._viscous)             # dF_d/dv, for the implicit friction
             v_new = v + dt * (drive - friction) / (self._mass + dt * slope)
             x_new = x + dt * v_new
             if x_new >= self._stroke:

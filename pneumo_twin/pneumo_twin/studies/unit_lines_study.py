@@ -338,8 +338,9 @@ def comparison(plant, *, cases=CASES, grid_spacing=COMPARISON_GRID, specific_ene
     -------
     dict
         ``rows``: per case and model, E_c by both accountings and their difference against
-        DTVA [%], the forward motion time and its delay [s], the delay of the position's
-        half-stroke crossing [s], the largest and RMS p_cbeta difference over the cycle
+        DTVA [%], E_ss of the steady-state method (chamber-beta accounting, nominal p_s) and
+        its overestimation 100 (E_ss - E_c) / E_c [%], the forward motion time and its
+        delay [s], the delay of the position's half-stroke crossing [s], the largest and RMS p_cbeta difference over the cycle
         (time from the forward switch) [Pa], p_cbeta at the backward switch and at the
         half-stroke crossing (its level, the delay left out) [Pa], chamber alpha's first peak
         (first 0.1 s) and the minimum after it [Pa], v_p [m/s];
@@ -354,9 +355,16 @@ def comparison(plant, *, cases=CASES, grid_spacing=COMPARISON_GRID, specific_ene
                                                       ("extended", "convective"))]
     lines = run_lines(specs, cache_dir=cache_dir, use_cache=use_cache, progress=progress)
     lumped = _extended_lumped(plant, cases, grid_spacing, use_cache)
+    from pneumo_twin.physics.energy import steady_state_air_mass
+
     rows, models = [], {}
+    ambient = plant.ambient
     for i, label in enumerate(cases):
-        stroke = case_machine(plant, parse_case_label(label)).units[0].stroke
+        machine = case_machine(plant, parse_case_label(label))
+        stroke = machine.units[0].stroke
+        e_ss = e_m * steady_state_air_mass(machine.units[0], machine.supply_pressure,
+                                           ambient.pressure, ambient.temperature,
+                                           "chamber_beta_discharge")
         by_model = {"dtva": _dtva(plant, label), "extended_lumped": lumped[i],
                     "lines_ideal": lines[3 * i], "lines_extended": lines[3 * i + 1],
                     "lines_extended_convective": lines[3 * i + 2]}
@@ -370,6 +378,7 @@ def comparison(plant, *, cases=CASES, grid_spacing=COMPARISON_GRID, specific_ene
             worst, rms = _difference(record, ref, "chamber_pressure_beta", end)
             rows.append({
                 "case": label, "model": name, "E_c_J": e_c, "E_c_supply_port_J": e_sp,
+                "E_ss_J": e_ss, "overestimation_pct": 100.0 * (e_ss - e_c) / e_c,
                 "E_c_vs_dtva_pct": 100.0 * (record["chamber_beta_discharge_mass"]
                                             / ref["chamber_beta_discharge_mass"] - 1.0),
                 "E_c_supply_port_vs_dtva_pct": 100.0 * (record["supply_port_mass"]
@@ -550,6 +559,7 @@ def main(argv=None):
             comparison_figure(result, figures / f"unit_lines_compare_{case}.png", case=case)
         document["comparison"] = _strip(result)
         print(_table(result["rows"], ["case", "model", "E_c_J", "E_c_vs_dtva_pct",
+                                      "overestimation_pct",
                                       "E_c_supply_port_J", "E_c_supply_port_vs_dtva_pct",
                                       "forward_delay_s", "half_stroke_delay_s",
                                       "p_cbeta_max_diff_Pa", "p_cbeta_rms_diff_Pa",

@@ -12,8 +12,9 @@ with its own mechanics needs (the valve-to-chamber lines of an actuation unit,
   switch, or the direction of a one-way element).
 - ``way_masses``, ``face_pressure``: the mass through each way since t = 0 and the face
   pressure of the last step.
-- ``resize_volume``, ``add_volume_heat``, ``volume_pressure``: change the volume of a 0-D volume between steps (a chamber whose piston
-  moved), its mass unchanged, adiabatically (isentropic) or at its held temperature.
+- ``resize_volume``: change the volume of a 0-D volume between steps (a chamber whose piston
+  moved), its mass unchanged, adiabatically (isentropic) or at its held temperature;
+  ``add_volume_heat``: add heat to it (a convective wall); ``volume_pressure``: its pressure.
 - ``NetworkStepper``: one step of the network at a time, without the per-call set-up of
   ``PipeNetwork.advance`` (the same compiled step).
 
