@@ -338,12 +338,13 @@ def comparison(plant, *, cases=CASES, grid_spacing=COMPARISON_GRID, specific_ene
     -------
     dict
         ``rows``: per case and model, E_c by both accountings and their difference against
-        DTVA [%], E_ss of the steady-state method (chamber-beta accounting, nominal p_s) and
-        its overestimation 100 (E_ss - E_c) / E_c [%], the forward motion time and its
-        delay [s], the delay of the position's half-stroke crossing [s], the largest and
-        RMS p_cbeta difference over the cycle (time from the forward switch) [Pa], p_cbeta at the backward switch and at the
-        half-stroke crossing (its level, the delay left out) [Pa], chamber alpha's first peak
-        (first 0.1 s) and the minimum after it [Pa], v_p [m/s];
+        DTVA [%]; E_ss of the steady-state method (chamber-beta accounting, nominal p_s) and
+        its overestimation 100 (E_ss - E_c) / E_c [%]; the forward motion time and its
+        delay [s]; the delay of the position's half-stroke crossing [s]; the largest and
+        RMS p_cbeta difference over the cycle (time from the forward switch) [Pa]; p_cbeta
+        at the backward switch and at the half-stroke crossing (its level, the delay left
+        out) [Pa]; chamber alpha's first peak (first 0.1 s) and the minimum after it [Pa];
+        v_p [m/s];
         ``models``: the records (with traces).
     """
     from pneumo_twin.studies.extended import case_machine, parse_case_label
