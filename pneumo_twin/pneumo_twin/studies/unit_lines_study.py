@@ -502,11 +502,43 @@ def _table(rows, columns):
     return head + "\n".join(body)
 
 
+def _run_command(plant, args, cases, spacings, figures, progress):
+    """The grid study and the comparison the command asked for; their JSON document."""
+    document = {}
+    if not args.no_grid_study:
+        study = grid_study(plant, cases=cases, spacings=spacings, supply=args.grid_supply,
+                           use_cache=not args.no_cache, progress=progress)
+        grid_figure(study, figures / f"unit_lines_grid_{args.grid_supply}.png",
+                    case=cases[-1])
+        document["grid_study"] = _strip(study)
+        print(_table(study["rows"], ["case", "grid_spacing_m", "cells", "E_c_J",
+                                     "E_c_error_pct", "E_c_supply_port_J",
+                                     "E_c_supply_port_error_pct", "p_calpha_rms_diff_Pa",
+                                     "forward_motion_time_s", "cpu_s"]))
+        print(json.dumps(study["orders"], indent=1))
+    if not args.no_comparison:
+        result = comparison(plant, cases=cases, use_cache=not args.no_cache,
+                            progress=progress)
+        for case in cases:
+            comparison_figure(result, figures / f"unit_lines_compare_{case}.png", case=case)
+        document["comparison"] = _strip(result)
+        print(_table(result["rows"], ["case", "model", "E_c_J", "E_c_vs_dtva_pct",
+                                      "overestimation_pct",
+                                      "E_c_supply_port_J", "E_c_supply_port_vs_dtva_pct",
+                                      "forward_delay_s", "half_stroke_delay_s",
+                                      "p_cbeta_max_diff_Pa", "p_cbeta_rms_diff_Pa",
+                                      "p_cbeta_at_half_stroke_Pa",
+                                      "residual_beta_pressure_Pa", "p_calpha_peak_Pa",
+                                      "p_calpha_after_peak_min_Pa",
+                                      "max_forward_velocity_m_s"]))
+    return document
+
+
 def main(argv=None):
     """``python -m pneumo_twin.studies.unit_lines_study [CONFIG] [--output DIR] ...``."""
     from pneumo_twin.commands.common import fail, load_plant_or_exit
     from pneumo_twin.config import default_config_path
-    from pneumo_twin.errors import DomainError
+    from pneumo_twin.errors import DomainError, SimulationError
     from pneumo_twin.studies.extended import parse_case_label
 
     parser = argparse.ArgumentParser(prog="python -m pneumo_twin.studies.unit_lines_study",
@@ -541,33 +573,10 @@ def main(argv=None):
               f"{record['supply']} {1000 * record['grid_spacing']:g} mm "
               f"(cpu {record['cpu']:.1f} s, {record['cycles']} cycles)", flush=True)
 
-    document = {}
-    if not args.no_grid_study:
-        study = grid_study(plant, cases=cases, spacings=spacings, supply=args.grid_supply,
-                           use_cache=not args.no_cache, progress=progress)
-        grid_figure(study, figures / f"unit_lines_grid_{args.grid_supply}.png",
-                    case=cases[-1])
-        document["grid_study"] = _strip(study)
-        print(_table(study["rows"], ["case", "grid_spacing_m", "cells", "E_c_J",
-                                     "E_c_error_pct", "E_c_supply_port_J",
-                                     "E_c_supply_port_error_pct", "p_calpha_rms_diff_Pa",
-                                     "forward_motion_time_s", "cpu_s"]))
-        print(json.dumps(study["orders"], indent=1))
-    if not args.no_comparison:
-        result = comparison(plant, cases=cases, use_cache=not args.no_cache,
-                            progress=progress)
-        for case in cases:
-            comparison_figure(result, figures / f"unit_lines_compare_{case}.png", case=case)
-        document["comparison"] = _strip(result)
-        print(_table(result["rows"], ["case", "model", "E_c_J", "E_c_vs_dtva_pct",
-                                      "overestimation_pct",
-                                      "E_c_supply_port_J", "E_c_supply_port_vs_dtva_pct",
-                                      "forward_delay_s", "half_stroke_delay_s",
-                                      "p_cbeta_max_diff_Pa", "p_cbeta_rms_diff_Pa",
-                                      "p_cbeta_at_half_stroke_Pa",
-                                      "residual_beta_pressure_Pa", "p_calpha_peak_Pa",
-                                      "p_calpha_after_peak_min_Pa",
-                                      "max_forward_velocity_m_s"]))
+    try:
+        document = _run_command(plant, args, cases, spacings, figures, progress)
+    except (DomainError, SimulationError) as error:
+        fail(str(error))
     out.mkdir(parents=True, exist_ok=True)
     (out / "unit_lines.json").write_text(json.dumps(document, indent=1, default=str))
     print(f"wrote {out / 'unit_lines.json'} and {figures}/ in "
