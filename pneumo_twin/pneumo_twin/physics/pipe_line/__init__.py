@@ -109,7 +109,9 @@ Modules
 ``correlations`` (friction, viscosity, sound speed, CFL limit; plain Python), ``_layout`` (the
 kernel's slot constants and compile flags), ``_boundary`` (the compiled pipe-end boundary
 conditions), ``_maccormack`` (the compiled scheme and stepping loop), ``network``
-(``PipeNetwork``, ``NetworkSamples``). Everything public is re-exported here.
+(``PipeNetwork``, ``NetworkSamples``). Everything public is re-exported here, except
+``valve_ends`` (valve-switched two-way ends, moving volumes and single steps, for a model that
+steps the network together with its own mechanics: :mod:`pneumo_twin.models.unit_lines`).
 """
 
 from pneumo_twin.physics.pipe_line.correlations import (CHOKED_END_FLOW_FACTOR, DEFAULT_CFL_MAX,
