@@ -134,7 +134,10 @@ def test_a_machine_with_4_mm_supply_pipes_runs_four_cycles_with_its_pipes_chokin
     result = simulation.result()
     per_cycle = min(result.air_masses(name).min() for name in result.unit_names)
     assert abs(result.mass_balance_error) < 1e-12 * per_cycle * 12
-    assert abs(result.coupling_error) < 1e-12 * per_cycle * 12
+    # delivered = drawn to the round-off of one addition per block on the cumulative masses
+    blocks = result.duration / result.coupling_interval
+    assert abs(result.coupling_error) < 4 * np.finfo(float).eps * blocks * \
+        result.regulator_inflow_mass
     assert largest_backlog < 1e-2 * per_cycle   # the line coupling's cap: the pipe rarely owes
 
 

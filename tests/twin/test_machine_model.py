@@ -144,9 +144,12 @@ def test_models_import_without_rclpy():
 def test_line_coupling_needs_no_filter_and_converges_with_the_block(plant, units):
     """The units see their supply pipe as wave pressure and impedance (p_s = p_w - Z q): the
     coupling is stable without any filter and the per-cycle masses converge as the block
-    (the delay of the incoming wave) shrinks."""
+    (the delay of the incoming wave) shrinks below the default rule's."""
+    from pneumo_twin.models.coupling import line_coupling_interval
+
+    default = line_coupling_interval(plant.machines[0])
     masses = {}
-    for interval in (1e-3, 5e-4):
+    for interval in (default, default / 2):
         result = simulate_machine(plant, cycles=2, units=units, coupling="line",
                                   coupling_interval=interval)
         assert abs(result.coupling_error) < 1e-12
@@ -155,8 +158,8 @@ def test_line_coupling_needs_no_filter_and_converges_with_the_block(plant, units
         assert 0.3e6 < pressure.min() and pressure.max() < plant.distribution_pressure
         masses[interval] = {name: np.mean([c.supply_port_mass for c in cycles])
                             for name, cycles in result.cycles.items()}
-    for name, mass in masses[1e-3].items():
-        assert mass == pytest.approx(masses[5e-4][name], rel=3e-3), name
+    for name, mass in masses[default].items():
+        assert mass == pytest.approx(masses[default / 2][name], rel=1.5e-3), name
 
 
 def test_filter_coupling_runs_and_conserves_mass(plant, units):
