@@ -705,9 +705,11 @@ class ActuationUnitModel:
             self._side_pressures = (float(supply_pressure_end),) * 2
         self._public_time = end_time
         self._fresh = False
-        events = tuple(event for event in self._pending_events if event.time <= end_time)
-        self._pending_events = [event for event in self._pending_events
-                                if event.time > end_time]
+        events = ()
+        if self._pending_events:
+            events = tuple(event for event in self._pending_events if event.time <= end_time)
+            self._pending_events = [event for event in self._pending_events
+                                    if event.time > end_time]
         state = self._state_at(end_time)
         self._public_totals = AirTotals.from_state(end_time, state)
         return BlockResult(start_time, end_time, samples[:written], events, totals_start,

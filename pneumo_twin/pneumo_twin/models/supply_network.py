@@ -61,7 +61,7 @@ __all__ = [
     "SupplyBlock", "SupplyNetwork", "IdealSupply", "build_supply", "GridRun",
     "grid_convergence_study", "supply_pipe_can_choke", "choke_substeps", "supply_conductance",
     "supply_conductance_ratio", "dtva_misestimates", "DTVA_ERROR_LIMIT_PCT",
-    "DTVA_RELIABLE_CONDUCTANCE_RATIO",
+    "DTVA_RELIABLE_CONDUCTANCE_RATIO", "add_regulated_supply",
 ]
 
 
@@ -161,6 +161,43 @@ def _draw_matrix(unit_names, unit_mass_flows, steps):
 
 _CHOKED_WAVE_SPEED = 2.0 * math.sqrt(2.0 / (HEAT_CAPACITY_RATIO + 1.0))
 """|u| + a of a steady sonic pipe exit over the stagnation sound speed, 2 a* / a_0 [-]."""
+
+
+def add_regulated_supply(net, machine, distribution_pressure, distribution_temperature,
+                         initial_pressure, ambient_temperature, pipe_options):
+    """Add a machine's regulated supply to ``net``: the distribution reservoir at p_d, the
+    regulator (relief to the reservoir ``ambient``, which the caller adds), the inlet pipe and
+    the vessel at its right end (paper Fig. 19: A -> C_n -> vessel).
+
+    Parameters
+    ----------
+    net : PipeNetwork
+    machine : Machine
+        Its ``regulator``, ``inlet_pipe`` and ``vessel`` (all given).
+    distribution_pressure, distribution_temperature : float
+        p_d, absolute [Pa], and its temperature [K].
+    initial_pressure, ambient_temperature : float
+        Initial pressure of pipe and vessel, absolute [Pa]; ambient (wall) temperature [K].
+    pipe_options : dict
+        ``PipeNetwork.add_pipe`` keywords of the inlet pipe (grid, friction, heat exchange,
+        initial state).
+    """
+    regulator = machine.regulator
+    net.add_reservoir("distribution", float(distribution_pressure),
+                      float(distribution_temperature))
+    net.add_pipe("inlet_pipe", machine.inlet_pipe.length, machine.inlet_pipe.inner_diameter,
+                 roughness=machine.inlet_pipe.roughness, **pipe_options)
+    net.add_volume("vessel", machine.vessel.volume, heat_exchange=machine.vessel.heat_exchange,
+                   initial_pressure=initial_pressure, initial_temperature=ambient_temperature,
+                   wall_temperature=ambient_temperature)
+    net.connect_regulator("inlet_pipe", "left", supply="distribution", relief="ambient",
+                          set_pressure=regulator.set_pressure,
+                          sonic_conductance=regulator.sonic_conductance,
+                          critical_pressure_ratio=regulator.critical_pressure_ratio,
+                          relief_sonic_conductance=regulator.relief_sonic_conductance,
+                          proportional_band=regulator.proportional_band,
+                          time_constant=regulator.time_constant)
+    net.connect_volume("inlet_pipe", "right", "vessel")
 
 
 def supply_pipe_can_choke(unit):
@@ -344,21 +381,9 @@ class SupplyNetwork:
                             heat_transfer_coefficient=heat.heat_transfer_coefficient,
                             wall_temperature=t_amb, initial_pressure=p0,
                             initial_temperature=t_amb)
-        net.add_reservoir("distribution", distribution_pressure, t_dist)
         net.add_reservoir("ambient", ambient.pressure, t_amb)
-        net.add_pipe("inlet_pipe", machine.inlet_pipe.length, machine.inlet_pipe.inner_diameter,
-                     roughness=machine.inlet_pipe.roughness, **pipe_options)
-        net.add_volume("vessel", machine.vessel.volume,
-                       heat_exchange=machine.vessel.heat_exchange, initial_pressure=p0,
-                       initial_temperature=t_amb, wall_temperature=t_amb)
-        net.connect_regulator("inlet_pipe", "left", supply="distribution", relief="ambient",
-                              set_pressure=regulator.set_pressure,
-                              sonic_conductance=regulator.sonic_conductance,
-                              critical_pressure_ratio=regulator.critical_pressure_ratio,
-                              relief_sonic_conductance=regulator.relief_sonic_conductance,
-                              proportional_band=regulator.proportional_band,
-                              time_constant=regulator.time_constant)
-        net.connect_volume("inlet_pipe", "right", "vessel")
+        add_regulated_supply(net, machine, distribution_pressure, t_dist, p0, t_amb,
+                             pipe_options)
         self._pipe_names = []
         for unit in machine.units:
             name = f"supply_pipe[{unit.name}]"

@@ -70,6 +70,7 @@ import numpy as np
 
 from pneumo_twin.errors import DomainError, SimulationError
 from pneumo_twin.models.parameters import ActuationUnit, Ambient, Machine
+from pneumo_twin.models.supply_network import add_regulated_supply
 from pneumo_twin.models.work_cycle import WorkCycleController
 from pneumo_twin.physics.chamber import chamber_volumes, chamber_wall_area
 from pneumo_twin.physics.pipe_line import PipeNetwork
@@ -334,21 +335,8 @@ class UnitLinesModel:
                        heat_transfer_coefficient=heat.heat_transfer_coefficient,
                        wall_temperature=t_amb, initial_pressure=p_initial,
                        initial_temperature=t_amb)
-        regulator = machine.regulator
-        net.add_reservoir("distribution", float(distribution_pressure), t_s)
-        net.add_pipe("inlet_pipe", machine.inlet_pipe.length, machine.inlet_pipe.inner_diameter,
-                     roughness=machine.inlet_pipe.roughness, **options)
-        net.add_volume("vessel", machine.vessel.volume,
-                       heat_exchange=machine.vessel.heat_exchange, initial_pressure=p_initial,
-                       initial_temperature=t_amb, wall_temperature=t_amb)
-        net.connect_regulator("inlet_pipe", "left", supply="distribution", relief="ambient",
-                              set_pressure=regulator.set_pressure,
-                              sonic_conductance=regulator.sonic_conductance,
-                              critical_pressure_ratio=regulator.critical_pressure_ratio,
-                              relief_sonic_conductance=regulator.relief_sonic_conductance,
-                              proportional_band=regulator.proportional_band,
-                              time_constant=regulator.time_constant)
-        net.connect_volume("inlet_pipe", "right", "vessel")
+        add_regulated_supply(net, machine, distribution_pressure, t_s, p_initial, t_amb,
+                             options)
         net.add_pipe("supply_pipe", unit.supply_pipe.length, unit.supply_pipe.inner_diameter,
                      roughness=unit.supply_pipe.roughness, **options)
         net.connect_volume("supply_pipe", "left", "vessel")
