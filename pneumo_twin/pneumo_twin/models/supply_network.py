@@ -164,10 +164,11 @@ _CHOKED_WAVE_SPEED = 2.0 * math.sqrt(2.0 / (HEAT_CAPACITY_RATIO + 1.0))
 
 
 def add_regulated_supply(net, machine, distribution_pressure, distribution_temperature,
-                         initial_pressure, ambient_temperature, pipe_options):
+                         initial_pressure, ambient_temperature, pipe_options,
+                         ambient_pressure=None):
     """Add a machine's regulated supply to ``net``: the distribution reservoir at p_d, the
-    regulator (relief to the reservoir ``ambient``, which the caller adds), the inlet pipe and
-    the vessel at its right end (paper Fig. 19: A -> C_n -> vessel).
+    regulator (relief to the reservoir ``ambient``), the inlet pipe and the vessel at its right
+    end (paper Fig. 19: A -> C_n -> vessel).
 
     Parameters
     ----------
@@ -181,10 +182,14 @@ def add_regulated_supply(net, machine, distribution_pressure, distribution_tempe
     pipe_options : dict
         ``PipeNetwork.add_pipe`` keywords of the inlet pipe (grid, friction, heat exchange,
         initial state).
+    ambient_pressure : float, optional
+        With it, the reservoir ``ambient`` is added here, after the distribution (absolute
+        [Pa]); None: the caller has added it.
     """
     regulator = machine.regulator
-    net.add_reservoir("distribution", float(distribution_pressure),
-                      float(distribution_temperature))
+    net.add_reservoir("distribution", distribution_pressure, distribution_temperature)
+    if ambient_pressure is not None:
+        net.add_reservoir("ambient", ambient_pressure, ambient_temperature)
     net.add_pipe("inlet_pipe", machine.inlet_pipe.length, machine.inlet_pipe.inner_diameter,
                  roughness=machine.inlet_pipe.roughness, **pipe_options)
     net.add_volume("vessel", machine.vessel.volume, heat_exchange=machine.vessel.heat_exchange,
@@ -381,9 +386,8 @@ class SupplyNetwork:
                             heat_transfer_coefficient=heat.heat_transfer_coefficient,
                             wall_temperature=t_amb, initial_pressure=p0,
                             initial_temperature=t_amb)
-        net.add_reservoir("ambient", ambient.pressure, t_amb)
         add_regulated_supply(net, machine, distribution_pressure, t_dist, p0, t_amb,
-                             pipe_options)
+                             pipe_options, ambient_pressure=ambient.pressure)
         self._pipe_names = []
         for unit in machine.units:
             name = f"supply_pipe[{unit.name}]"

@@ -335,7 +335,7 @@ class UnitLinesModel:
                        heat_transfer_coefficient=heat.heat_transfer_coefficient,
                        wall_temperature=t_amb, initial_pressure=p_initial,
                        initial_temperature=t_amb)
-        add_regulated_supply(net, machine, distribution_pressure, t_s, p_initial, t_amb,
+        add_regulated_supply(net, machine, float(distribution_pressure), t_s, p_initial, t_amb,
                              options)
         net.add_pipe("supply_pipe", unit.supply_pipe.length, unit.supply_pipe.inner_diameter,
                      roughness=unit.supply_pipe.roughness, **options)
