@@ -424,8 +424,7 @@ class SupplyNetwork:
         """
         draws = (np.zeros(len(self.unit_names)) if unit_mass_flows is None
                  else _draw_matrix(self.unit_names, unit_mass_flows, 1)[0])
-        states = [self.network.end_face_state(name, "right", draws) for name in self._pipe_names]
-        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+        return self.network.end_face_states(self._pipe_names, "right", draws)
 
     def line_coupling_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per unit ``(wave pressure [Pa], temperature [K], impedance [Pa s/kg])`` at its valve
@@ -490,7 +489,7 @@ class SupplyNetwork:
         Counted as delivered to the unit and as mass missing from the network, so that the
         balances hold while it is carried.
         """
-        return np.array([self.network.flow_backlog(j) for j in range(len(self.unit_names))])
+        return self.network.flow_backlogs()[:len(self.unit_names)]
 
     def _block(self, time, pressure, temperature):
         supplied, relieved = self.network.regulator_masses("inlet_pipe", "left")
@@ -499,8 +498,7 @@ class SupplyNetwork:
             unit_names=self.unit_names, time=time, valve_inlet_pressure=pressure,
             valve_inlet_temperature=temperature, regulator_inflow_mass=supplied,
             regulator_relief_mass=relieved,
-            unit_outflow_mass=np.array([self.network.flow_mass(j)
-                                        for j in range(len(self.unit_names))]) + backlog,
+            unit_outflow_mass=self.network.flow_masses()[:len(self.unit_names)] + backlog,
             stored_mass=self.network.stored_mass() - float(backlog.sum()),
             initial_stored_mass=self.initial_stored_mass)
 

@@ -768,6 +768,35 @@ proportional_band, time_constant, subsonic_index
         e = 2 * self._pipe_index[pipe] + _SIDES[side]
         return float(self._rf[self._ei[e, _EI_REG], _RF_Y])
 
+    def end_face_states(self, pipes, side, flows=None):
+        """``(pressure [Pa], temperature [K])`` arrays at the ``side`` end faces of ``pipes``
+        (a sequence of names), from the current state: ``end_face_state`` of each, at once."""
+        self.build()
+        row = np.zeros(max(len(self._flow_ends), 1)) if flows is None else np.asarray(
+            flows, dtype=float)
+        ends = [2 * self._pipe_index[pipe] + _SIDES[side] for pipe in pipes]
+        for e in ends:
+            _end_flux(e, 2, self._pf, self._pi, self._cells, self._ef, self._ei, self._vf,
+                      self._vi, row)
+        return self._ef[ends, _EF_P].copy(), self._ef[ends, _EF_T].copy()
+
+    def flow_masses(self):
+        """``flow_mass`` of every prescribed-flow end, in column order [kg] (an array)."""
+        self.build()
+        return self._ef[self._flow_end_rows(), _EF_MASS_OUT].copy()
+
+    def flow_backlogs(self):
+        """``flow_backlog`` of every prescribed-flow end, in column order [kg] (an array)."""
+        self.build()
+        return self._ef[self._flow_end_rows(), _EF_BACKLOG].copy()
+
+    def _flow_end_rows(self):
+        rows = getattr(self, "_flow_rows", None)
+        if rows is None or len(rows) != len(self._flow_ends):
+            rows = np.array([2 * p + side for p, side in self._flow_ends], dtype=np.int64)
+            self._flow_rows = rows
+        return rows
+
     def end_face_state(self, pipe, side, flows=None):
         """``(pressure [Pa], temperature [K])`` at a pipe end face, from the current state."""
         self.build()
