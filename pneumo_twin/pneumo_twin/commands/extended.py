@@ -179,7 +179,7 @@ def run(args):
     common = {"cache_dir": cache_root / "extended", "use_cache": not args.no_cache,
               "workers": args.workers}
     if args.map_2d:
-        return _run_map_2d(args, plant, common, cache_root, started)
+        return _run_map(args, plant, common, cache_root, started, two_axis=True)
     if args.map:
         return _run_map(args, plant, common, cache_root, started)
     if args.fit_figure_21:
@@ -263,81 +263,55 @@ def run(args):
     return 0
 
 
-def _run_map(args, plant, common, cache_root, started):
-    """``--map``: the supply map's runs, table, JSON and figures."""
+def _map_figures(plant, rows, folder, two_axis):
+    from pneumo_twin.studies import supply_map
+
+    if two_axis:
+        return [supply_map.supply_map_2d_figure(rows, folder / "supply_map_2d.png")]
+    machine = plant.machines[0]
+    defaults = {"regulator_conductance": machine.regulator.sonic_conductance,
+                "supply_bore": machine.units[0].supply_pipe.inner_diameter,
+                "vessel_volume": machine.vessel.volume}
+    return [supply_map.supply_map_figure(rows, folder / "supply_map.png", defaults=defaults),
+            supply_map.supply_ratio_figure(rows, folder / "supply_map_ratio.png")]
+
+
+def _run_map(args, plant, common, cache_root, started, two_axis=False):
+    """``--map`` (one axis at a time) or ``--map-2d`` (``two_axis``): the supply map's runs,
+    table, JSON and figures."""
     from pneumo_twin.errors import DomainError, SimulationError
     from pneumo_twin.studies import supply_map
 
     if not 0.0 < args.map_grid_spacing <= 0.5:
         fail(f"--map-grid-spacing {args.map_grid_spacing!r}: must be in (0, 0.5] m")
+    run, table, stem, label, title = (
+        (supply_map.run_supply_map_2d, supply_map.map_2d_markdown, "supply_map_2d",
+         "supply map 2d", "Two-axis supply map") if two_axis else
+        (supply_map.run_supply_map, supply_map.map_markdown, "supply_map", "supply map",
+         "Supply map"))
     try:
-        rows, stats = supply_map.run_supply_map(
-            plant, args.map_case, accounting=args.accounting,
-            grid_spacing=args.map_grid_spacing, coupling=args.coupling,
-            dtva_cache_dir=cache_root / "sweep", progress=_Progress("supply map"), **common)
+        rows, stats = run(plant, args.map_case, accounting=args.accounting,
+                          grid_spacing=args.map_grid_spacing, coupling=args.coupling,
+                          dtva_cache_dir=cache_root / "sweep", progress=_Progress(label),
+                          **common)
     except (DomainError, SimulationError) as error:
         fail(error)
     output = Path(args.output)
     output.mkdir(parents=True, exist_ok=True)
-    markdown = (f"Supply map of {args.map_case} (accounting {args.accounting}, grid "
+    markdown = (f"{title} of {args.map_case} (accounting {args.accounting}, grid "
                 f"{1e3 * args.map_grid_spacing:g} mm, {args.coupling} coupling)\n\n"
-                + supply_map.map_markdown(rows))
+                + table(rows))
     document = {"plant": plant.name, "case": args.map_case, "accounting": args.accounting,
                 "grid_spacing_m": args.map_grid_spacing, "coupling": args.coupling,
                 "dtva_error_limit_pct": supply_map.DTVA_ERROR_LIMIT_PCT, "points": rows,
                 "stats": stats}
-    written = []
-    if not args.no_figures:
-        machine = plant.machines[0]
-        defaults = {"regulator_conductance": machine.regulator.sonic_conductance,
-                    "supply_bore": machine.units[0].supply_pipe.inner_diameter,
-                    "vessel_volume": machine.vessel.volume}
-        folder = output / "figures"
-        written.append(supply_map.supply_map_figure(rows, folder / "supply_map.png",
-                                                    defaults=defaults))
-        written.append(supply_map.supply_ratio_figure(rows, folder / "supply_map_ratio.png"))
+    written = ([] if args.no_figures
+               else _map_figures(plant, rows, output / "figures", two_axis))
     text = json.dumps(document, indent=1)
-    (output / "supply_map.json").write_text(text + "\n", encoding="utf-8")
-    (output / "supply_map.md").write_text(markdown + "\n", encoding="utf-8")
+    (output / f"{stem}.json").write_text(text + "\n", encoding="utf-8")
+    (output / f"{stem}.md").write_text(markdown + "\n", encoding="utf-8")
     print(text if args.format == "json" else markdown)
-    print(f"supply map: {len(rows)} points: {stats['simulated']} simulated, {stats['cached']} "
+    print(f"{label}: {len(rows)} points: {stats['simulated']} simulated, {stats['cached']} "
           f"from the cache; wall clock {time.perf_counter() - started:.1f} s; "
-          f"{len(written)} figures; output in {output}/", file=sys.stderr)
-    return 0
-
-
-def _run_map_2d(args, plant, common, cache_root, started):
-    """``--map-2d``: the two-axis supply map's runs, table, JSON and figure."""
-    from pneumo_twin.errors import DomainError, SimulationError
-    from pneumo_twin.studies import supply_map
-
-    if not 0.0 < args.map_grid_spacing <= 0.5:
-        fail(f"--map-grid-spacing {args.map_grid_spacing!r}: must be in (0, 0.5] m")
-    try:
-        rows, stats = supply_map.run_supply_map_2d(
-            plant, args.map_case, accounting=args.accounting,
-            grid_spacing=args.map_grid_spacing, coupling=args.coupling,
-            dtva_cache_dir=cache_root / "sweep", progress=_Progress("supply map 2d"), **common)
-    except (DomainError, SimulationError) as error:
-        fail(error)
-    output = Path(args.output)
-    output.mkdir(parents=True, exist_ok=True)
-    markdown = (f"Two-axis supply map of {args.map_case} (accounting {args.accounting}, grid "
-                f"{1e3 * args.map_grid_spacing:g} mm, {args.coupling} coupling)\n\n"
-                + supply_map.map_2d_markdown(rows))
-    document = {"plant": plant.name, "case": args.map_case, "accounting": args.accounting,
-                "grid_spacing_m": args.map_grid_spacing, "coupling": args.coupling,
-                "dtva_error_limit_pct": supply_map.DTVA_ERROR_LIMIT_PCT, "points": rows,
-                "stats": stats}
-    written = []
-    if not args.no_figures:
-        written.append(supply_map.supply_map_2d_figure(
-            rows, output / "figures" / "supply_map_2d.png"))
-    text = json.dumps(document, indent=1)
-    (output / "supply_map_2d.json").write_text(text + "\n", encoding="utf-8")
-    (output / "supply_map_2d.md").write_text(markdown + "\n", encoding="utf-8")
-    print(text if args.format == "json" else markdown)
-    print(f"supply map 2d: {len(rows)} points: {stats['simulated']} simulated, "
-          f"{stats['cached']} from the cache; wall clock {time.perf_counter() - started:.1f} s; "
           f"{len(written)} figures; output in {output}/", file=sys.stderr)
     return 0
