@@ -89,28 +89,15 @@ def accuracy_table(directory):
 
 def ringing_table():
     from pneumo_twin.config import default_config_path, load_plant
-    from pneumo_twin.models.machine import MachineCoSimulation
+    from pneumo_twin.studies.extended_sensitivity import line_ringing
 
     plant = load_plant(default_config_path())
     rows = []
     for hold, block, label in (*SCHEMES, ("first_order", 1.25e-4, "ramp, 0.125 ms")):
-        simulation = MachineCoSimulation(plant, plant.machines[0], history_interval=None,
-                                         coupling_interval=block, wave_hold=hold)
-        waves = []
-        while simulation.time < 1.6 - 1e-9:
-            simulation.advance(simulation.coupling_interval)
-            waves.append(simulation.supply.line_coupling_state()[0].copy())
-        waves = np.array(waves)
-        times = simulation.coupling_interval * np.arange(1, len(waves) + 1)
-        width = max(1, int(round(0.01 / simulation.coupling_interval)))
-        kernel = np.ones(width) / width
-        values = []
-        for column in waves.T:
-            deviation = (column - np.convolve(column, kernel, mode="same"))[width:-width]
-            values.append(float(deviation[times[width:-width] > 0.5].std()))
-        rows.append({"scheme": label, "block_ms": 1e3 * simulation.coupling_interval,
-                     **{f"{unit}_kPa": v / 1e3
-                        for unit, v in zip(simulation.unit_names, values)}})
+        interval, ringing, drawn = line_ringing(plant, duration=1.6, settled=0.5,
+                                                coupling_interval=block, wave_hold=hold)
+        rows.append({"scheme": label, "block_ms": 1e3 * interval,
+                     **{f"{unit}_kPa": value / 1e3 for unit, value in zip(drawn, ringing)}})
     return rows
 
 

@@ -18,25 +18,10 @@ def plant():
 
 
 def _run(plant, grid, block=None, wave_hold="first_order"):
-    machine = plant.machines[0]
-    simulation = MachineCoSimulation(plant, machine, history_interval=None, grid_spacing=grid,
-                                     coupling_interval=block, wave_hold=wave_hold)
-    waves = []
-    while simulation.time < DURATION - 1e-9:
-        simulation.advance(simulation.coupling_interval)
-        waves.append(simulation.supply.line_coupling_state()[0].copy())
-    waves = np.array(waves)
-    time = simulation.coupling_interval * np.arange(1, len(waves) + 1)
-    # ringing: the wave pressure's deviation from its 10 ms moving mean, after SETTLED
-    width = max(1, int(round(0.01 / simulation.coupling_interval)))
-    kernel = np.ones(width) / width
-    ringing = []
-    for column in waves.T:
-        deviation = (column - np.convolve(column, kernel, mode="same"))[width:-width]
-        ringing.append(float(deviation[time[width:-width] > SETTLED].std()))
-    drawn = {name: model.totals.supply_mass
-             for name, model in zip(simulation.unit_names, simulation.models)}
-    return simulation.coupling_interval, np.array(ringing), drawn
+    from pneumo_twin.studies.extended_sensitivity import line_ringing
+
+    return line_ringing(plant, duration=DURATION, settled=SETTLED, grid_spacing=grid,
+                        coupling_interval=block, wave_hold=wave_hold)
 
 
 @pytest.mark.slow

@@ -32,7 +32,7 @@ from pneumo_twin.studies.extended_run import (RAW_TRACE_INTERVAL, relative_chang
                                               extended_specs)
 
 __all__ = ["GRID_STUDY_SPACINGS", "LIVE_ERROR_LIMIT_PCT", "LIVE_TICK", "FILTER_STUDY_TIMES",
-           "network_timing", "recommended_grid", "grid_study", "filter_study"]
+           "network_timing", "recommended_grid", "grid_study", "filter_study", "line_ringing"]
 
 GRID_STUDY_SPACINGS = (0.04, 0.02, 0.01, 0.005)
 """Grids of the grid study [m], coarse to fine; the finest is the reference."""
@@ -295,3 +295,36 @@ def filter_study(plant, cases=EXTENDED_CASES, filter_times=FILTER_STUDY_TIMES, *
         row["change_vs_default_pct"] = (100.0 * (row["E_c_J"] / default[0]["E_c_J"] - 1.0)
                                         if default else None)
     return rows
+
+
+def line_ringing(plant, *, duration, settled=0.5, grid_spacing=None, coupling_interval=None,
+                 wave_hold="first_order"):
+    """Ringing of the line coupling's wave pressure at each unit's valve inlet.
+
+    Runs the plant's first machine for ``duration`` [s] and returns ``(block [s], ringing
+    [Pa] per unit, drawn mass [kg] per unit name)``: the ringing is the rms deviation of the
+    wave pressure from its 10 ms moving mean after ``settled`` [s] (the block study of
+    ``docs/extended.md``, "The block").
+    """
+    from pneumo_twin.models.coupling import DEFAULT_GRID_SPACING
+    from pneumo_twin.models.machine import MachineCoSimulation
+
+    simulation = MachineCoSimulation(
+        plant, plant.machines[0], history_interval=None, coupling_interval=coupling_interval,
+        grid_spacing=DEFAULT_GRID_SPACING if grid_spacing is None else grid_spacing,
+        wave_hold=wave_hold)
+    waves = []
+    while simulation.time < duration - 1e-9:
+        simulation.advance(simulation.coupling_interval)
+        waves.append(simulation.supply.line_coupling_state()[0].copy())
+    waves = np.array(waves)
+    times = simulation.coupling_interval * np.arange(1, len(waves) + 1)
+    width = max(1, int(round(0.01 / simulation.coupling_interval)))
+    kernel = np.ones(width) / width
+    ringing = []
+    for column in waves.T:
+        deviation = (column - np.convolve(column, kernel, mode="same"))[width:-width]
+        ringing.append(float(deviation[times[width:-width] > settled].std()))
+    drawn = {name: model.totals.supply_mass
+             for name, model in zip(simulation.unit_names, simulation.models)}
+    return simulation.coupling_interval, np.array(ringing), drawn
