@@ -97,6 +97,11 @@ def warm_up(*, supply=True, clear_stale=True):
         supply = build_supply(machine, distribution_pressure=plant.distribution_pressure,
                               ambient=plant.ambient, grid_spacing=0.02, time_step=2e-5)
         supply.advance(100 * 2e-5, [0.0] * len(machine.units))
+        from pneumo_twin.models.machine import MachineCoSimulation     # the compiled stretches
+        one_unit = dataclasses.replace(machine, units=(unit,))
+        simulation = MachineCoSimulation(plant, one_unit, units=[unit], history_interval=None,
+                                         output_interval=1e-3)
+        simulation.advance(4 * simulation.coupling_interval)
     return time.perf_counter() - start
 
 

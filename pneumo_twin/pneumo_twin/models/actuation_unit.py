@@ -664,7 +664,15 @@ class ActuationUnitModel:
             inputs[kernel.I_SUPPLY_PRESSURE] = supply_pressure
         if command != inputs[0]:
             self._switch(command)
-        written = 0
+        written = self._run_block(controller, end_time, ramped, samples, 0)
+        if ramped:
+            self._side_pressures = (float(supply_pressure_end),) * 2
+        return self._end_block(start_time, end_time, samples[:written], totals_start)
+
+    def _run_block(self, controller, end_time, ramped, samples, written):
+        """Integrate to ``end_time`` [s], switching the valve at the controller's times and
+        recording the end-stop events on the way; return the samples written so far."""
+        inputs = self._inputs
         while True:
             if controller is not None:
                 now = self._scalars[kernel.C_TIME]
@@ -686,23 +694,30 @@ class ActuationUnitModel:
                 self._sample_interval, self._sample_index, samples[written:], self.counters)
             written += count
             if status == kernel.STATUS_END:
-                break
+                return written
             if status == kernel.STATUS_SWITCH:
                 # A switch past the block end waits for the next block, whose inputs may
                 # still move the integrator back.
                 if self._scalars[kernel.C_TIME] >= end_time:
-                    break
+                    return written
                 continue
-            if status == kernel.STATUS_FAILED:
-                raise SimulationError(
-                    f"actuation unit {self.unit.name!r}: integration failed at "
-                    f"t = {self._scalars[kernel.C_TIME]:.9g} s (step size underflow)")
-            kind = _STATUS_EVENT[status]
-            self._record_event(kind)
-            if controller is not None:
-                controller.on_event(kind, self._scalars[kernel.C_TIME])
-        if ramped:
-            self._side_pressures = (float(supply_pressure_end),) * 2
+            self._kernel_event(status, controller)
+
+    def _kernel_event(self, status, controller):
+        """Record the end-stop event the kernel stopped at and tell the controller; raise
+        when the integration failed."""
+        if status == kernel.STATUS_FAILED:
+            raise SimulationError(
+                f"actuation unit {self.unit.name!r}: integration failed at "
+                f"t = {self._scalars[kernel.C_TIME]:.9g} s (step size underflow)")
+        kind = _STATUS_EVENT[status]
+        self._record_event(kind)
+        if controller is not None:
+            controller.on_event(kind, self._scalars[kernel.C_TIME])
+
+    def _end_block(self, start_time, end_time, samples, totals_start):
+        """Close a block (or a stretch of blocks) at ``end_time`` [s]: its events, totals and
+        ``BlockResult``."""
         self._public_time = end_time
         self._fresh = False
         events = ()
@@ -712,8 +727,51 @@ class ActuationUnitModel:
                                     if event.time > end_time]
         state = self._state_at(end_time)
         self._public_totals = AirTotals.from_state(end_time, state)
-        return BlockResult(start_time, end_time, samples[:written], events, totals_start,
+        return BlockResult(start_time, end_time, samples, events, totals_start,
                            self._public_totals, self._paper(state))
+
+    # -- stretches of line-coupled blocks (models/line_stretch.py) ----------------------
+
+    def stretch_ready(self, controller, wave_pressure: float, output_interval) -> bool:
+        """Whether the next block can run in a compiled stretch: it continues a ramp that
+        ended at ``wave_pressure`` [Pa], the integrator stands at the block start, no event
+        waits, the samples keep their interval and the command is the controller's."""
+        interval = 0.0 if output_interval is None else float(output_interval)
+        now = self._public_time
+        return (controller is not None and not self._fresh and not self._pending_events
+                and self._side_pressures == (wave_pressure, wave_pressure)
+                and self._scalars[kernel.C_TIME] == now
+                and self._sample_interval == interval
+                and self._inputs[kernel.I_EXTERNAL_FORCE] == 0.0
+                and controller.command(now) == self._inputs[0])
+
+    def stretch_memory(self):
+        """The integrator arrays a stretch works on, in ``line_stretch``'s order."""
+        return (self._vectors, self._scalars, self._mode, self._mode_dense, self.parameters,
+                self.windows, self._inputs, self._scales_array, self.counters)
+
+    def stretch_samples(self):
+        """``(interval [s], next index)`` of the samples, for a stretch."""
+        return self._sample_interval, self._sample_index
+
+    def resume_stretch_block(self, status, controller, end_time, sample_index, samples,
+                             written):
+        """Finish a block that a stretch stopped inside at an event (kernel ``status``):
+        record it, tell the controller and integrate on to ``end_time`` [s] with the samples
+        from ``sample_index`` into ``samples`` from row ``written``; return ``(rows written,
+        next sample index)``."""
+        self._sample_index = int(sample_index)
+        self._kernel_event(status, controller)
+        written = self._run_block(controller, end_time, True, samples, written)
+        return written, self._sample_index
+
+    def end_stretch(self, start_time, end_time, sample_index, samples, totals_start,
+                    wave_pressure):
+        """Close a stretch of blocks from ``start_time`` to ``end_time`` [s] whose last ramp
+        ended at ``wave_pressure`` [Pa]; returns its ``BlockResult``."""
+        self._sample_index = int(sample_index)
+        self._side_pressures = (float(wave_pressure),) * 2
+        return self._end_block(start_time, end_time, samples, totals_start)
 
     def _switch(self, command):
         self._inputs[kernel.I_VALVE_COMMAND] = command

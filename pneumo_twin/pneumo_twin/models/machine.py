@@ -39,6 +39,7 @@ from pneumo_twin.models.coupling import (COUPLINGS, DEFAULT_COUPLING, DEFAULT_CO
                                          SupplyFilter, initial_supply_state,
                                          line_coupling_interval, supply_time_step)
 from pneumo_twin.models.cycle_records import CycleTracker
+from pneumo_twin.models.line_stretch import LineStretch
 from pneumo_twin.models.parameters import Machine, Plant
 from pneumo_twin.models.supply_network import build_supply
 from pneumo_twin.models.throttle_target import resolve_machine_units
@@ -181,6 +182,10 @@ class MachineCoSimulation:
         ``first_order`` (default), linear from the previous block's value to this block's;
         ``zero_order``, this block's value held (the former scheme, kept for the block study
         of ``docs/extended.md``).
+    stretches : bool
+        Run quiet line-coupled blocks (no valve switch, no end-stop event) many at a time in
+        one compiled call (:mod:`pneumo_twin.models.line_stretch`: the same results to
+        round-off, in less than half the time); False: every block from Python.
 
     Raises
     ------
@@ -194,7 +199,7 @@ class MachineCoSimulation:
                  supply_filter_time=DEFAULT_SUPPLY_FILTER_TIME, history_interval=0.01,
                  relative_tolerance=1e-5, supply_options=None, coupling=DEFAULT_COUPLING,
                  controllers=None, observer=None, output_interval=None,
-                 wave_hold="first_order"):
+                 wave_hold="first_order", stretches=True):
         if wave_hold not in WAVE_HOLDS:
             raise DomainError("wave_hold", wave_hold, "one of " + ", ".join(WAVE_HOLDS))
         self.wave_hold = wave_hold
@@ -268,6 +273,9 @@ class MachineCoSimulation:
         self._blocks = 0
         self._last_supply_block = None
         self._previous_wave = None
+        self._stretch = (LineStretch(self) if stretches and coupling == "line"
+                         and wave_hold == "first_order"
+                         and machine.supply_model == "extended" else None)
 
     @property
     def time(self) -> float:
@@ -299,52 +307,75 @@ class MachineCoSimulation:
         self._advance_blocks(int(round(duration / self.coupling_interval)))
 
     def _advance_blocks(self, blocks):
+        stretch = self._stretch
+        while blocks > 0:
+            done = stretch.run(blocks) if stretch is not None else 0
+            if not done:
+                self._advance_block()
+                done = 1
+            blocks -= done
+
+    def _advance_block(self):
+        """One block: the supply's waves (line), every unit, then the supply."""
         interval = self.coupling_interval
         draws = np.zeros(len(self.models))
-        line = self.coupling == "line"
-        held_impedance = np.zeros(len(self.models))
-        for _ in range(blocks):
-            end_pressure = None
-            if line:    # the pipes' incoming waves, p_s = p_w - Z q, p_w ramped over the block
-                wave, temperature, impedance = self.supply.line_coupling_state()
-                wave = np.array(wave, dtype=float)
-                if self.wave_hold == "zero_order":
-                    pressure = wave
-                else:
-                    previous = self._previous_wave if self._previous_wave is not None else wave
-                    pressure, end_pressure = previous, wave
-                    self._previous_wave = wave
-            else:       # the filtered valve-inlet pressure, held
-                pressure, temperature, impedance = (self._pressure, self._temperature,
-                                                    held_impedance)
-            for j, (model, controller, tracker) in enumerate(
-                    zip(self.models, self.controllers, self.trackers)):
-                block = model.advance(interval, controller, float(pressure[j]),
-                                      float(temperature[j]),
-                                      supply_impedance=float(impedance[j]),
-                                      output_interval=self.output_interval,
-                                      supply_pressure_end=(None if end_pressure is None
-                                                           else float(end_pressure[j])))
-                draws[j] = (block.totals_end.supply_mass - block.totals_start.supply_mass) \
-                    / interval
-                completed = tracker.feed(block.events) if block.events else ()
-                if completed:
-                    self.records[tracker.unit_name].extend(completed)
-                if self.observer is not None:
-                    self.observer(j, block, completed)
-            supply_block = self.supply.advance(interval, draws)
-            self._last_supply_block = supply_block
-            if line:
-                self._pressure = supply_block.valve_inlet_pressure[:, -1].copy()
-                self._temperature = supply_block.valve_inlet_temperature[:, -1].copy()
-            else:
-                self._pressure, self._temperature = self.filter.update(
-                    supply_block.valve_inlet_pressure[:, -1],
-                    supply_block.valve_inlet_temperature[:, -1], interval)
+        end_pressure = None
+        if self.coupling == "line":     # the pipes' incoming waves, p_s = p_w - Z q
+            wave, temperature, impedance = self.supply.line_coupling_state()
+            wave = np.array(wave, dtype=float)
+            if self.wave_hold == "zero_order":
+                pressure = wave
+            else:                       # p_w ramped over the block
+                previous = self._previous_wave if self._previous_wave is not None else wave
+                pressure, end_pressure = previous, wave
+                self._previous_wave = wave
+        else:                           # the filtered valve-inlet pressure, held
+            pressure, temperature, impedance = (self._pressure, self._temperature,
+                                                np.zeros(len(self.models)))
+        for j, (model, controller) in enumerate(zip(self.models, self.controllers)):
+            block = model.advance(interval, controller, float(pressure[j]),
+                                  float(temperature[j]),
+                                  supply_impedance=float(impedance[j]),
+                                  output_interval=self.output_interval,
+                                  supply_pressure_end=(None if end_pressure is None
+                                                       else float(end_pressure[j])))
+            draws[j] = (block.totals_end.supply_mass - block.totals_start.supply_mass) \
+                / interval
+            self._observe_unit(j, block)
+        self._supply_step(draws)
+
+    def _observe_unit(self, index, block):
+        """Feed a unit's ``BlockResult`` to its cycle tracker and the observer."""
+        tracker = self.trackers[index]
+        completed = tracker.feed(block.events) if block.events else ()
+        if completed:
+            self.records[tracker.unit_name].extend(completed)
+        if self.observer is not None:
+            self.observer(index, block, completed)
+
+    def _supply_step(self, draws):
+        """The supply over the block under the units' mean ``draws`` [kg/s]."""
+        interval = self.coupling_interval
+        supply_block = self.supply.advance(interval, draws)
+        self._last_supply_block = supply_block
+        if self.coupling == "line":
+            pressure = supply_block.valve_inlet_pressure[:, -1].copy()
+            temperature = supply_block.valve_inlet_temperature[:, -1].copy()
+        else:
+            pressure, temperature = self.filter.update(
+                supply_block.valve_inlet_pressure[:, -1],
+                supply_block.valve_inlet_temperature[:, -1], interval)
+        self._note_blocks(pressure[np.newaxis], temperature[np.newaxis])
+
+    def _note_blocks(self, pressures, temperatures):
+        """Count blocks done, with the valve-inlet state at the end of each (rows) [Pa, K]."""
+        for pressure in pressures:
             self._blocks += 1
             if self._history_every and self._blocks % self._history_every == 0:
                 self._history_time.append(self.time)
-                self._history_pressure.append(self._pressure.copy())
+                self._history_pressure.append(pressure.copy())
+        self._pressure = pressures[-1].copy()
+        self._temperature = temperatures[-1].copy()
 
     def run(self, cycles: int | None = None, duration: float | None = None,
             max_duration: float = 600.0, chunk: float = 0.1) -> MachineResult:

@@ -432,11 +432,25 @@ class SupplyNetwork:
         and the pipe's characteristic impedance Z = a / A there, so that the valve inlet sees
         ``p_s = p_w - Z q`` (``physics.components.line_coupled_supply_flow``)."""
         pressure, temperature = self.valve_inlet_state()
+        speed = np.sqrt(HEAT_CAPACITY_RATIO * GAS_CONSTANT * temperature)
+        return pressure, temperature, speed / self._pipe_areas()
+
+    def _pipe_areas(self):
+        """Bores of the units' supply pipes [m^2]."""
         if getattr(self, "_supply_pipe_areas", None) is None:
             self._supply_pipe_areas = np.array([math.pi / 4.0 * unit.supply_pipe.inner_diameter
                                                 ** 2 for unit in self._units])
-        speed = np.sqrt(HEAT_CAPACITY_RATIO * GAS_CONSTANT * temperature)
-        return pressure, temperature, speed / self._supply_pipe_areas
+        return self._supply_pipe_areas
+
+    def line_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(end rows, bores [m^2])`` of the units' supply pipes at their valves, for a
+        compiled caller of ``line_coupling_state`` (``models/line_stretch.py``)."""
+        return self.network.end_rows(self._pipe_names, "right"), self._pipe_areas()
+
+    def block_from_samples(self, time, pressure, temperature) -> SupplyBlock:
+        """The ``SupplyBlock`` of a block a compiled caller stepped, from the valve-inlet
+        ``pressure`` [Pa] and ``temperature`` [K] (``(n_units, steps)``) at ``time`` [s]."""
+        return self._block(time, pressure, temperature)
 
     def vessel_state(self) -> tuple:
         """``(pressure [Pa], temperature [K], mass [kg])`` of the vessel."""

@@ -7,6 +7,8 @@ the kernel's flat arrays: ``_C_*`` (cell rows), ``_PF_*``/``_PI_*`` (per pipe), 
 codes. numba does not check bounds: build arrays with the ``*_COLS``/``*_ROWS`` sizes here.
 """
 
+import os
+
 from pneumo_twin.physics.constants import (GAS_CONSTANT, HEAT_CAPACITY_RATIO,
                                            ISOBARIC_HEAT_CAPACITY, ISOCHORIC_HEAT_CAPACITY)
 
@@ -30,7 +32,11 @@ _PRESSURE_EXPONENT = _exponent(2.0 * _GAMMA / _G1)  # p_f / p_c = (a' / a_c)^(2 
 _SONIC_OUT = _G1 / (_GAMMA + 1.0)        # u_f = a_f = J (gamma - 1) / (gamma + 1)
 
 # numba fast-math without the no-NaN / no-Inf assumptions (the blow-up monitor needs them).
-_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# PNEUMO_TWIN_EXACT_MATH=1 compiles without it (IEEE order of every operation, whoever calls),
+# for bit-for-bit comparisons of two routes through the same kernels; use it with its own
+# NUMBA_CACHE_DIR.
+_FASTMATH = (False if os.environ.get("PNEUMO_TWIN_EXACT_MATH") == "1"
+             else {"nsz", "arcp", "contract", "afn", "reassoc"})
 # The compiled kernel, without reference counting (numba's private ``_nrt`` option; the kernel
 # allocates nothing): counting the references of its array arguments costs numba some 10 ns
 # per array and call of a branching function, more than many of the kernel's functions take.

@@ -665,6 +665,39 @@ proportional_band, time_constant, subsonic_index
                               pressure=np.ascontiguousarray(samples[:taken, :, 0].T),
                               temperature=np.ascontiguousarray(samples[:taken, :, 1].T))
 
+    # -- what a compiled caller of the stepping kernel needs (models/line_stretch.py) -------
+
+    def kernel_arrays(self):
+        """``(time_step, pf, pi, cells, rows, ef, ei, vf, vi, rf, probes, info)``: the arrays
+        ``advance`` passes to the stepping kernel, for a compiled caller that steps the network
+        itself (``counted_steps`` and ``raise_step_error`` then do the rest of ``advance``)."""
+        self.build()
+        return (self.time_step, self._pf, self._pi, self._cells, tuple(self._cells), self._ef,
+                self._ei, self._vf, self._vi, self._rf, self._probe_array, self._info)
+
+    def end_rows(self, pipes, side):
+        """Kernel row of the ``side`` end of each of ``pipes`` (names), an int64 array."""
+        self.build()
+        return np.array([2 * self._pipe_index[pipe] + _SIDES[side] for pipe in pipes],
+                        dtype=np.int64)
+
+    def counted_steps(self, steps_per_call, calls, extra=0):
+        """Account for steps a compiled caller made: ``calls`` calls of ``steps_per_call``
+        steps, then one of ``extra`` steps (the time as ``advance`` adds it up); returns the
+        time [s] the last of the ``calls`` started from."""
+        last_start = self.time
+        for _ in range(calls):
+            last_start = self.time
+            self.time = last_start + steps_per_call * self.time_step
+        if extra:
+            self.time = self.time + extra * self.time_step
+        self.step_count += steps_per_call * calls + extra
+        return last_start
+
+    def raise_step_error(self, status, flows):
+        """Raise the ``DomainError`` of a step the kernel refused with ``status``."""
+        self._raise(status, flows)
+
     def _raise(self, status, flows):
         index = int(self._info[0])
         if status == _CFL_BROKEN:
