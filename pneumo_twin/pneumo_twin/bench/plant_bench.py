@@ -9,7 +9,9 @@ Composed layout (the default of ``pneumo-twin plant``): a plant of N actuation u
 machines of at most ``MACHINE_UNITS`` (the default plant's units A, B, C repeated; each
 machine with the default machine's supply: extended, on the 40 mm live grid, line coupling as
 offline; or the ideal supply), one ``machine_node`` process per machine and the compressor.
-N grows (3, 6, 12, 24, ... doubling, no cap) until a trial fails real time: for every machine,
+N grows (3, 6, 12, 24, ... doubling, no cap) for each machine size of ``MACHINE_SIZES`` (a
+machine is one process: smaller machines spread over the cores) until a trial fails real time:
+for every machine,
 99 % of the ticks end with a lag (clock at the end of a tick minus the model time reached)
 under 5 ms, 99 % start less than 5 ms late, and at most 1 % are overruns, over ``WINDOW``
 seconds of work cycles after the first valve command. The largest passing N is
@@ -41,7 +43,7 @@ import time
 from pathlib import Path
 
 __all__ = ["run", "scaled_plant_file", "trial", "composed_trial", "WINDOW", "LAG_LIMIT",
-           "MACHINE_UNITS"]
+           "MACHINE_UNITS", "MACHINE_SIZES"]
 
 WINDOW = 4.0                 # [s] of work cycles measured per trial
 LAG_LIMIT = 5e-3             # [s]
@@ -51,6 +53,7 @@ PROCESS_COUNTS = (6, 12, 18)
 ONE_PROCESS_BUDGET = 45.0    # [s] of node-per-unit one-process trials at most
 TIME_BUDGET = 90.0           # [s] of node-per-unit trials at most
 MACHINE_UNITS = 12           # most units per machine of the composed trials
+MACHINE_SIZES = (MACHINE_UNITS, 6)    # machine sizes searched (a machine is one process)
 COMPOSED_START = 3           # first N of the composed search (then doubling)
 START_TIMEOUT = 120.0        # [s] for a plant's processes to start
 
@@ -105,15 +108,16 @@ def _machine_values(runner, machine):
                                           {}).get("values", {})
 
 
-def composed_trial(count, directory, supply_model="extended", window=WINDOW, record=True):
-    """Run ``count`` units in the composed layout (machines of ``MACHINE_UNITS``), recorded
-    (``record``); return the figures of the trial (a dict)."""
+def composed_trial(count, directory, supply_model="extended", window=WINDOW, record=True,
+                   machine_units=MACHINE_UNITS):
+    """Run ``count`` units in the composed layout (machines of at most ``machine_units``),
+    recorded (``record``); return the figures of the trial (a dict)."""
     from pneumo_twin.config import load_plant
     from pneumo_twin.plant.report import published_totals
     from pneumo_twin.plant.runner import PlantRunner
     from pneumo_twin.plant.supervision import child_cpu_seconds
 
-    path = scaled_plant_file(count, directory, supply_model, machine_units=MACHINE_UNITS)
+    path = scaled_plant_file(count, directory, supply_model, machine_units=machine_units)
     plant = load_plant(path)
     names = [m.name for m in plant.machines]
     runner = PlantRunner(plant, str(path), processes=True, print_table=False,
@@ -122,7 +126,7 @@ def composed_trial(count, directory, supply_model="extended", window=WINDOW, rec
                          record_dir=(Path(directory) / f"bag_c{count}_{supply_model}"
                                      if record else None))
     result = {"units": count, "machines": len(names), "layout": "composed",
-              "supply_model": supply_model}
+              "supply_model": supply_model, "machine_units": machine_units}
     started = time.monotonic()
     runner.start()
     try:
@@ -189,14 +193,24 @@ def composed_trial(count, directory, supply_model="extended", window=WINDOW, rec
 
 
 def _composed_search(directory, supply_model):
-    trials, best, count = [], 0, COMPOSED_START
-    while True:
-        result = composed_trial(count, directory, supply_model)
-        trials.append(result)
-        if not result.get("real_time"):
-            return best, trials
-        best = count
-        count *= 2
+    """Grow N for each machine size of ``MACHINE_SIZES`` until real time fails; return (the
+    largest N in real time, the machine size it had, the trials). A trial whose plant is the
+    one of a larger size already run (N not above the smaller size) is not run again."""
+    trials, best, best_size = [], 0, None
+    for size in MACHINE_SIZES:
+        count = COMPOSED_START
+        while True:
+            if count <= size and any(t["units"] == count for t in trials):
+                result = next(t for t in trials if t["units"] == count)    # the same plant
+            else:
+                result = composed_trial(count, directory, supply_model, machine_units=size)
+                trials.append(result)
+            if not result.get("real_time"):
+                break
+            if count > best:
+                best, best_size = count, size
+            count *= 2
+    return best, best_size, trials
 
 
 def trial(count, processes, directory, supply_model="ideal", window=WINDOW):
@@ -283,8 +297,8 @@ def run(format="table"):
     """Run the benchmark and print a table (``format="table"``) or one JSON object."""
     start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="pneumo-plant-bench-") as directory:
-        best_ext, composed_ext = _composed_search(directory, "extended")
-        best_ideal, composed_ideal = _composed_search(directory, "ideal")
+        best_ext, size_ext, composed_ext = _composed_search(directory, "extended")
+        best_ideal, size_ideal, composed_ideal = _composed_search(directory, "ideal")
         extended = trial(3, True, directory, supply_model="extended")
         nodes_start = time.monotonic()
         best_one, one = _search(ONE_PROCESS_COUNTS, False, directory,
@@ -302,9 +316,12 @@ def run(format="table"):
         "max_units_in_real_time_mode": best_mode,
         "max_units_in_real_time_composed_extended": best_ext,
         "max_units_in_real_time_composed_ideal": best_ideal,
+        "machine_units_composed_extended": size_ext,
+        "machine_units_composed_ideal": size_ideal,
         "cpu_per_unit_breakdown": reference.get("cpu_per_unit_breakdown"),
         "cpu_per_unit_breakdown_trial": {k: reference.get(k) for k in
-                                         ("units", "machines", "supply_model")},
+                                         ("units", "machines", "machine_units",
+                                          "supply_model")},
         "rss_per_unit_mb": reference.get("rss_per_unit_mb"),
         "trials_composed_extended": composed_ext,
         "trials_composed_ideal": composed_ideal,
@@ -327,20 +344,23 @@ def run(format="table"):
         return result
     print("plant twin capacity: units in real time (lag and tick delay p99 < 5 ms, <= 1 % "
           "overruns)")
-    print(f"  composed, extended supply (40 mm, line coupling): {best_ext}")
-    print(f"  composed, ideal supply:                           {best_ideal}")
+    print(f"  composed, extended supply (40 mm, line coupling): {best_ext}"
+          + (f" (machines of {size_ext})" if size_ext else ""))
+    print(f"  composed, ideal supply:                           {best_ideal}"
+          + (f" (machines of {size_ideal})" if size_ideal else ""))
     print(f"  node per unit, ideal supply, one process:         {best_one}")
     print(f"  node per unit, ideal supply, process per node:    {best_proc}")
     b = result["cpu_per_unit_breakdown"] or {}
     print(f"  CPU per unit ({reference.get('units')} units, {reference.get('supply_model')}): "
           + ", ".join(f"{k} {_pct(v)}" for k, v in b.items())
           + f"; RSS per unit {result['rss_per_unit_mb'] or float('nan'):.1f} MB")
-    print(f"{'layout':<9} {'supply':<8} {'N':>4} {'start s':>8} {'lag p99':>8} "
+    print(f"{'layout':<9} {'supply':<8} {'N':>4} {'per m':>5} {'start s':>8} {'lag p99':>8} "
           f"{'delay p99':>9} {'max lag':>8} {'behind s':>8} {'CPU/unit':>8} {'real time':>9} "
           f"{'bag msgs':>8} {'lost':>5}")
     nan = float("nan")
     for t in composed_ext + composed_ideal:
         print(f"{'composed':<9} {t['supply_model']:<8} {t['units']:>4} "
+              f"{t.get('machine_units', MACHINE_UNITS):>5} "
               f"{t.get('start_s', nan):>8.1f} {t.get('lag_p99_ms', nan):>8.2f} "
               f"{t.get('tick_delay_p99_ms', nan):>9.2f} {t.get('max_lag_ms', nan):>8.1f} "
               f"{t.get('behind_s', nan):>8.2f} {_pct(t.get('cpu_per_unit')):>8} "
