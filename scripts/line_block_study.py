@@ -15,7 +15,8 @@ Prints three tables (Markdown) and writes them as JSON:
 2. Ringing of the wave pressure at each unit's valve inlet (deviation from its 10 ms moving mean,
    rms after 0.5 s) on the default plant, 40 mm grid.
 3. CPU per unit of a 12-unit machine (the default units repeated, extended supply, 40 mm) per
-   simulated second, and the integrator's steps.
+   simulated second, and the integrator's steps: each scheme block by block, and the default
+   as the co-simulation runs it, in compiled stretches of quiet blocks.
 """
 
 from __future__ import annotations
@@ -109,9 +110,14 @@ def cpu_table(directory):
 
     plant = load_plant(scaled_plant_file(12, directory, "extended", machine_units=12))
     rows = []
-    for hold, block, label in SCHEMES:
+    # the schemes block by block (as they compare), then the default as it runs: many quiet
+    # blocks per compiled call (models/line_stretch.py)
+    for hold, block, label, stretches in ([scheme + (False,) for scheme in SCHEMES]
+                                          + [SCHEMES[-1][:2] + ("ramp, default block, compiled "
+                                                                "stretches", True)]):
         simulation = MachineCoSimulation(plant, plant.machines[0], history_interval=None,
-                                         coupling_interval=block, wave_hold=hold)
+                                         coupling_interval=block, wave_hold=hold,
+                                         stretches=stretches)
         simulation.advance(0.3)                     # compiled kernels loaded, cycles started
         before = np.sum([m.counters for m in simulation.models], axis=0)
         started = time.process_time()

@@ -1,6 +1,6 @@
 """Capacity of the ROS plant twin: how many actuation units this machine keeps in real time.
 
-Offers: ``run(format="table" | "json")``, ``scaled_plant_file``, ``trial``,
+Offers: ``run(format="table" | "json")``, ``scaled_plant_file``, ``trial``, ``physics_cost``,
 ``composed_trial``.
 
 Method
@@ -22,6 +22,11 @@ units and their supply, main thread), ``publishing`` (messages built and publish
 ``other`` (the process's other threads: DDS); ``rss_per_unit_mb`` the resident memory of the
 machine processes over N.
 
+``extended_physics`` (``physics_cost``): the extended supply's physics alone, offline, in the
+same run: a 12-unit machine co-simulated as the live twin runs it, and its network alone; the
+units this machine's cores could hold on that CPU, with no ROS at all, bound what any layout
+can reach.
+
 Node-per-unit layout (``--layout nodes``, the former default) beside it, ideal supply, in one
 process and one process per node (``ONE_PROCESS_COUNTS``, ``PROCESS_COUNTS``), with the keys of
 earlier versions of this benchmark.
@@ -42,7 +47,8 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["run", "scaled_plant_file", "trial", "composed_trial", "WINDOW", "LAG_LIMIT",
+__all__ = ["run", "scaled_plant_file", "trial", "composed_trial", "physics_cost", "WINDOW",
+           "LAG_LIMIT",
            "MACHINE_UNITS", "MACHINE_SIZES"]
 
 WINDOW = 4.0                 # [s] of work cycles measured per trial
@@ -121,9 +127,11 @@ def composed_trial(count, directory, supply_model="extended", window=WINDOW, rec
     plant = load_plant(path)
     names = [m.name for m in plant.machines]
     runner = PlantRunner(plant, str(path), processes=True, print_table=False,
-                         log_dir=Path(directory) / f"logs_c{count}_{supply_model}",
+                         log_dir=(Path(directory)
+                                  / f"logs_c{count}_{supply_model}_{machine_units}"),
                          layout="composed",
-                         record_dir=(Path(directory) / f"bag_c{count}_{supply_model}"
+                         record_dir=(Path(directory)
+                                     / f"bag_c{count}_{supply_model}_{machine_units}"
                                      if record else None))
     result = {"units": count, "machines": len(names), "layout": "composed",
               "supply_model": supply_model, "machine_units": machine_units}
@@ -190,6 +198,47 @@ def composed_trial(count, directory, supply_model="extended", window=WINDOW, rec
     result["rss_per_unit_mb"] = sum(rss) / count if rss else None
     result["rss_per_machine_process_mb"] = sum(rss) / len(rss) if rss else None
     return result
+
+
+def physics_cost(directory, machine_units=MACHINE_UNITS, duration=2.0):
+    """CPU of the extended supply's physics alone, offline (no ROS): a machine of
+    ``machine_units`` units (the composed trials' plant) co-simulated as the live twin runs it
+    (line coupling, 40 mm, samples every 2 ms, advanced in 5 ms ticks) over ``duration`` [s]
+    of work cycles, and its supply network alone (the same steps, no draws).
+
+    Returns a dict: CPU [s] per simulated second of the machine and of its network, per unit,
+    and the units that this machine's cores could hold on the physics alone.
+    """
+    from pneumo_twin.config import load_plant
+    from pneumo_twin.models.live_machine import LiveMachine
+
+    path = scaled_plant_file(machine_units, directory, "extended", machine_units=machine_units)
+    plant = load_plant(path)
+    live = LiveMachine(plant, plant.machines[0], start_time=0.1, sample_period=2e-3)
+    tick = 5e-3
+
+    def run(seconds):
+        end = live.time + seconds
+        while live.time < end - 1e-9:
+            live.advance_to(live.time + tick)
+            for j in range(machine_units):
+                live.take(j)
+
+    run(0.5)                            # the first motions (and any compilation) not timed
+    start = time.process_time()
+    run(duration)
+    machine = (time.process_time() - start) / duration
+    network = live.simulation.supply.network
+    steps = int(round(duration / network.time_step))
+    start = time.process_time()
+    network.advance(steps)
+    supply = (time.process_time() - start) / duration
+    cores = os.cpu_count() or 1
+    return {"machine_units": machine_units, "cells": network.cell_count,
+            "time_step_s": network.time_step, "block_s": live.block,
+            "machine_cpu_per_s": machine, "network_cpu_per_s": supply,
+            "cpu_per_unit": machine / machine_units,
+            "units_cores_hold_on_physics_alone": cores * machine_units / machine}
 
 
 def _composed_search(directory, supply_model):
@@ -300,6 +349,7 @@ def run(format="table"):
         best_ext, size_ext, composed_ext = _composed_search(directory, "extended")
         best_ideal, size_ideal, composed_ideal = _composed_search(directory, "ideal")
         extended = trial(3, True, directory, supply_model="extended")
+        physics = physics_cost(directory)
         nodes_start = time.monotonic()
         best_one, one = _search(ONE_PROCESS_COUNTS, False, directory,
                                 nodes_start + ONE_PROCESS_BUDGET)
@@ -330,6 +380,7 @@ def run(format="table"):
         "max_units_in_real_time_one_process": best_one,
         "max_units_in_real_time_processes": best_proc,
         "lag_limit_ms": LAG_LIMIT * 1e3,
+        "extended_physics": physics,
         "distribution_cpu_extended_3_units": extended.get("cpu_other_nodes", {}).get(
             "machine_1_distribution"),
         "default_plant_extended_processes": extended,
@@ -350,6 +401,10 @@ def run(format="table"):
           + (f" (machines of {size_ideal})" if size_ideal else ""))
     print(f"  node per unit, ideal supply, one process:         {best_one}")
     print(f"  node per unit, ideal supply, process per node:    {best_proc}")
+    print(f"  extended physics alone (offline, {physics['machine_units']}-unit machine): "
+          f"{_pct(physics['cpu_per_unit'])} of a core per unit, network "
+          f"{_pct(physics['network_cpu_per_s'])} per machine; {result['cores']} cores hold "
+          f"{physics['units_cores_hold_on_physics_alone']:.0f} units on the physics alone")
     b = result["cpu_per_unit_breakdown"] or {}
     print(f"  CPU per unit ({reference.get('units')} units, {reference.get('supply_model')}): "
           + ", ".join(f"{k} {_pct(v)}" for k, v in b.items())

@@ -35,7 +35,7 @@ the machine runs. A machine that falls behind (a busy host) computes the missed 
 next ticks, at most ``max_catch_up`` per tick: no block, cycle or mass is skipped, only
 published late.
 
-Offers: MachineNode, UnitNode, PARAMS, build_machine, main.
+Offers: MachineNode, UnitNode, PARAMS, EXTENDED_RATE, IDEAL_RATE, build_machine, main.
 """
 
 from __future__ import annotations
@@ -58,8 +58,15 @@ from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock
                                       wait_for_delivery)
 from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, create_unit_publishers, draw_message,
                                              phase_of, report_message, state_message)
+from pneumo_twin.warmup import warm_up
 
-__all__ = ["MachineNode", "UnitNode", "PARAMS", "build_machine", "main"]
+__all__ = ["MachineNode", "UnitNode", "PARAMS", "EXTENDED_RATE", "IDEAL_RATE", "build_machine",
+           "main"]
+
+EXTENDED_RATE = 500.0
+"""Default tick rate of a machine with the extended supply [Hz]."""
+IDEAL_RATE = 200.0
+"""Default tick rate of a machine with the ideal supply [Hz] (10 ms blocks)."""
 
 PARAMS = PLANT_PARAMS + (
     Param("controller", "work_cycle", "where the valve commands come from: work_cycle (the "
@@ -69,14 +76,17 @@ PARAMS = PLANT_PARAMS + (
                                         "default) or filter (cheaper in longer blocks; "
                                         "see docs/interface.md)"),
     Param("block", 0.0, "coupling block [s]; 0: the offline default of the coupling (line: "
-                        "1 ms or the shortest supply pipe's transit; filter: 2 ms; ideal "
-                        "supply: 10 ms)", floats=(0.0, 0.1)),
+                        "6 grid transits, 0.43 ms on the 40 mm grid, or the shortest supply "
+                        "pipe's transit; filter: 2 ms; ideal supply: 10 ms)",
+          floats=(0.0, 0.1)),
     Param("supply_model", "", "override of the machine's supply_model: ideal or extended; "
                               "empty: as configured"),
     Param("grid_spacing", DEFAULT_GRID_SPACING, "cell width of the supply pipes [m] "
           "(extended supply)", floats=(0.005, 0.5)),
-    Param("rate", 200.0, "tick rate [Hz]: the machine is advanced to the clock this often",
-          floats=(1.0, 1000.0)),
+    Param("rate", 0.0, "tick rate [Hz]: the machine is advanced to the clock this often; 0: "
+                       f"{EXTENDED_RATE:g} Hz with the extended supply (0.43 ms blocks: short "
+                       f"ticks keep the lag low), {IDEAL_RATE:g} Hz with the ideal supply",
+          floats=(0.0, 1000.0)),
     Param("max_catch_up", 0.05, "most model time one tick computes [s]: a machine behind the "
           "clock catches up over several ticks, so that it goes on publishing",
           floats=(1e-3, 10.0), read_only=False),
@@ -263,7 +273,9 @@ class MachineNode(TwinNode):
             raise NodeStartError(f"parameter supply_model = {override!r}: must be ideal, "
                                  "extended or empty")
         self.diagnostics_period = float(values["diagnostics_period"])
-        self.period = 1.0 / values["rate"]
+        extended = (override or machine.supply_model) == "extended"
+        rate = values["rate"] or (EXTENDED_RATE if extended else IDEAL_RATE)
+        self.period = 1.0 / rate
         self.state_period = 1.0 / values["state_rate"]
         self.draw_period = 1.0 / values["draw_rate"]
         self.distribution_period = 1.0 / values["distribution_state_rate"]
@@ -278,6 +290,8 @@ class MachineNode(TwinNode):
             options["grid_spacing"] = values["grid_spacing"]
         if values["block"] > 0.0:
             options["block"] = float(values["block"])
+        # load the compiled kernels now, not in the first ticks (about 1 s from numba's cache)
+        warm_up(supply=extended, clear_stale=False)
         self.live = LiveMachine(self.plant, machine, controller=values["controller"],
                                 start_time=values["start_delay"],
                                 cycles=int(values["cycles"]) or None,
