@@ -189,3 +189,23 @@ def test_the_filter_coupling_the_held_wave_and_the_ideal_supply_go_block_by_bloc
                     dict(supply_model="ideal")):
         simulation = MachineCoSimulation(plant, machine, units=units, **options)
         assert simulation._stretch is None, options
+
+
+def test_a_supply_or_unit_replaced_after_construction_sees_every_block(plant, units):
+    """A study that wraps the supply (or a unit) to record it gets every block through the
+    wrapper: the stretches never step around it."""
+    simulation = MachineCoSimulation(plant, plant.machines[0], units=units)
+    supply = simulation.supply
+    calls = []
+
+    class Recording:
+        def __getattr__(self, name):
+            return getattr(supply, name)
+
+        def advance(self, duration, draws):
+            calls.append(duration)
+            return supply.advance(duration, draws)
+
+    simulation.supply = Recording()
+    simulation.advance(40 * simulation.coupling_interval)
+    assert len(calls) == 40 and simulation._stretch.blocks_run == 0

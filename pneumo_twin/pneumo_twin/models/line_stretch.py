@@ -187,6 +187,8 @@ class LineStretch:
     def __init__(self, simulation):
         self.simulation = simulation
         supply = simulation.supply
+        self.supply = supply
+        self.models = list(simulation.models)
         self.network = supply.network
         self.ends, self.areas = supply.line_ends()
         n_flows = max(self.network.flow_count, 1)
@@ -213,12 +215,17 @@ class LineStretch:
 
     def run(self, blocks: int) -> int:
         """Advance up to ``blocks`` blocks in a stretch; return how many were done (0: the
-        next block must go block by block)."""
+        next block must go block by block, as it must when the simulation's supply or a unit
+        model was replaced after construction)."""
         simulation = self.simulation
         wave = simulation._previous_wave
         if wave is None or blocks <= 0:
             return 0
         models, controllers = simulation.models, simulation.controllers
+        # a supply or unit replaced since (a study's recording wrapper) sees every block
+        if simulation.supply is not self.supply or any(
+                model is not own for model, own in zip(models, self.models)):
+            return 0
         output_interval = simulation.output_interval
         for j, (model, controller) in enumerate(zip(models, controllers)):
             if not model.stretch_ready(controller, float(wave[j]), output_interval):
