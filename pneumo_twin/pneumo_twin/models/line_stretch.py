@@ -39,10 +39,10 @@ from pneumo_twin.models.unit_rhs import (I_EXTERNAL_FORCE, I_RAMP_PRESSURE, I_RA
                                          I_SUPPLY_IMPEDANCE, I_SUPPLY_PRESSURE,
                                          I_SUPPLY_PRESSURE_RATE, I_SUPPLY_TEMPERATURE, N_STATE,
                                          Q_SUPPLY_ALPHA, Q_SUPPLY_BETA)
-from pneumo_twin.physics.constants import GAS_CONSTANT, HEAT_CAPACITY_RATIO
 from pneumo_twin.physics.pipe_line._boundary import _end_flux
 from pneumo_twin.physics.pipe_line._layout import _EF_P, _EF_T, _OK
 from pneumo_twin.physics.pipe_line._maccormack import _advance_network
+from pneumo_twin.physics.pipe_line.correlations import _sound_speed
 
 __all__ = ["LineStretch", "MAX_STRETCH_BLOCKS", "line_stretch", "STRETCH_DONE",
            "STRETCH_SWITCH_DUE", "STRETCH_EVENT", "STRETCH_BAD_DRAW", "STRETCH_NETWORK"]
@@ -53,7 +53,7 @@ STRETCH_EVENT = 2         # units stopped inside the block (``unit_status``): su
 STRETCH_BAD_DRAW = 3      # a draw is not finite: supply not stepped
 STRETCH_NETWORK = 4       # the network refused a step (status in ``network_status[0]``)
 
-_WAVE_SPEED_FACTOR = HEAT_CAPACITY_RATIO * GAS_CONSTANT
+_compiled_sound_speed = njit(cache=True)(_sound_speed)
 
 
 @njit(cache=True)
@@ -102,7 +102,7 @@ def line_stretch(n_blocks, interval, times, switch_times, previous_wave, supply_
             unit_status[j] = 0
             start = previous_wave[j]
             end = wave[j]
-            impedance = math.sqrt(_WAVE_SPEED_FACTOR * temperature[j]) / areas[j]
+            impedance = _compiled_sound_speed(temperature[j]) / areas[j]
             memory = scalars[j]
             unit_inputs = inputs[j]
             # ActuationUnitModel.advance with supply_pressure=start, supply_pressure_end=end

@@ -49,8 +49,7 @@ import numpy as np
 
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.parameters import Ambient, HeatExchange, Machine
-from pneumo_twin.physics.constants import (GAS_CONSTANT, HEAT_CAPACITY_RATIO,
-                                           ISO6358_REFERENCE_DENSITY)
+from pneumo_twin.physics.constants import HEAT_CAPACITY_RATIO, ISO6358_REFERENCE_DENSITY
 from pneumo_twin.physics.pipe_line import (DEFAULT_ARTIFICIAL_VISCOSITY, DEFAULT_CFL_MAX,
                                            DEFAULT_DESIGN_MACH, DEFAULT_GRID_SPACING,
                                            DEFAULT_TIME_STEP, PipeNetwork, choked_end_flow,
@@ -432,8 +431,7 @@ class SupplyNetwork:
         and the pipe's characteristic impedance Z = a / A there, so that the valve inlet sees
         ``p_s = p_w - Z q`` (``physics.components.line_coupled_supply_flow``)."""
         pressure, temperature = self.valve_inlet_state()
-        speed = np.sqrt(HEAT_CAPACITY_RATIO * GAS_CONSTANT * temperature)
-        return pressure, temperature, speed / self._pipe_areas()
+        return pressure, temperature, sound_speed(temperature) / self._pipe_areas()
 
     def _pipe_areas(self):
         """Bores of the units' supply pipes [m^2]."""

@@ -79,8 +79,14 @@ def sound_speed(temperature):
     >>> round(sound_speed(293.15), 1)
     343.2
     """
-    result = np.sqrt(_GAMMA * _R * np.asarray(temperature, dtype=float))
+    result = _sound_speed(np.asarray(temperature, dtype=float))
     return float(result) if result.ndim == 0 else result
+
+
+def _sound_speed(temperature):
+    """``sqrt(gamma R T)`` [m/s] of a float or an array as given: ``sound_speed``'s formula, in
+    the form the compiled kernels compile."""
+    return np.sqrt(_GAMMA * _R * temperature)
 
 
 def _turbulent_friction_factor(reynolds, relative_roughness, model):
