@@ -111,6 +111,24 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
 
 
 @pytest.fixture(scope="session")
+def plant():
+    """The embedded default plant (``pneumo_twin/config/plant.yaml``: one machine, units a, b,
+    c of load cases A, B, C)."""
+    from pneumo_twin.config import default_config_path, load_plant
+
+    return load_plant(default_config_path())
+
+
+@pytest.fixture(scope="session")
+def units(plant):
+    """The default plant's first machine's units, resolved (throttle beta set to its target),
+    as ``MachineCoSimulation(units=...)`` takes them."""
+    from pneumo_twin.models.throttle_target import resolve_machine_units
+
+    return tuple(resolve_machine_units(plant.machines[0], plant.ambient))
+
+
+@pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO_ROOT
 

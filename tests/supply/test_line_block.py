@@ -4,17 +4,11 @@ on every grid the default block rule (``coupling.line_coupling_interval``) is ap
 import numpy as np
 import pytest
 
-from pneumo_twin.config import default_config_path, load_plant
 from pneumo_twin.models.coupling import line_coupling_interval
 from pneumo_twin.models.machine import MachineCoSimulation
 
 DURATION = 1.2          # [s]: the first cycle of every unit and the ringing after it
 SETTLED = 0.5           # [s] ringing measured after this
-
-
-@pytest.fixture(scope="module")
-def plant():
-    return load_plant(default_config_path())
 
 
 def _run(plant, grid, block=None, wave_hold="first_order"):

@@ -15,22 +15,10 @@ import sys
 import numpy as np
 import pytest
 
-from pneumo_twin.config import default_config_path, load_plant
 from pneumo_twin.models.live_machine import StampedCommands
 from pneumo_twin.models.machine import MachineCoSimulation
-from pneumo_twin.models.throttle_target import resolve_machine_units
 
 DURATION = 1.6          # [s] per case
-
-
-@pytest.fixture(scope="module")
-def plant():
-    return load_plant(default_config_path())
-
-
-@pytest.fixture(scope="module")
-def units(plant):
-    return resolve_machine_units(plant.machines[0], plant.ambient)
 
 
 def _weak(plant):

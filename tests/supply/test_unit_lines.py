@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from pneumo_twin.config import default_config_path, load_plant
 from pneumo_twin.models.parameters import HeatExchange
 from pneumo_twin.models.unit_lines import UnitLinesModel, simulate_unit_lines
 from pneumo_twin.models.work_cycle import simulate_work_cycle
@@ -20,11 +19,6 @@ from pneumo_twin.studies.extended import case_machine, parse_case_label
 
 R = 287.05
 GAMMA = 1.4
-
-
-@pytest.fixture(scope="module")
-def plant():
-    return load_plant(default_config_path())
 
 
 @pytest.fixture(scope="module")

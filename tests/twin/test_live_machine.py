@@ -9,23 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from pneumo_twin.config import default_config_path, load_plant
 from pneumo_twin.models.live_machine import LiveMachine, StampedCommands
 from pneumo_twin.models.machine import simulate_machine
 from pneumo_twin.models.realtime import TickStats
-from pneumo_twin.models.throttle_target import resolve_machine_units
 
 CYCLES = 3
-
-
-@pytest.fixture(scope="module")
-def plant():
-    return load_plant(default_config_path())
-
-
-@pytest.fixture(scope="module")
-def units(plant):
-    return resolve_machine_units(plant.machines[0], plant.ambient)
 
 
 def _play(live, ticks, until_cycles=CYCLES):

@@ -9,26 +9,14 @@ import sys
 import numpy as np
 import pytest
 
-from pneumo_twin.config import default_config_path, load_plant
 from pneumo_twin.errors import DomainError
 from pneumo_twin.models.coupling import SupplyFilter, supply_time_step
 from pneumo_twin.models.cycle_energy import cycle_energy_figures, energy_reference
 from pneumo_twin.models.cycle_records import CycleTracker
 from pneumo_twin.models.machine import MachineCoSimulation, simulate_machine
-from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.models.work_cycle import simulate_work_cycle
 
 pytestmark = pytest.mark.timeout(240)
-
-
-@pytest.fixture(scope="module")
-def plant():
-    return load_plant(default_config_path())
-
-
-@pytest.fixture(scope="module")
-def units(plant):
-    return resolve_machine_units(plant.machines[0], plant.ambient)
 
 
 @pytest.mark.slow
