@@ -1,6 +1,6 @@
 """Clean shutdown of ``pneumo-twin plant --processes`` (both layouts): SIGTERM leaves no
 orphan process and no partial report; a SIGKILLed launcher takes its node processes with it
-(PDEATHSIG)."""
+(PDEATHSIG). A node whose stop hangs: tests/twin/test_stop_signals.py."""
 from __future__ import annotations
 
 import json
@@ -9,9 +9,12 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import pytest
+
+from pneumo_twin.nodes.stop_signals import NATIVE_GRACE, STOP_DEADLINE
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(120)]
 
@@ -92,31 +95,35 @@ def test_killed_launcher_leaves_no_orphans(tmp_path, ros_env, layout):
     finally:
         plant.kill()
         plant.wait()
-    deadline = time.monotonic() + 15.0
+    names = {pid: _node_name(pid) for pid in children}
+    # a node's own deadlines end it when its clean stop hangs (nodes/stop_signals.py)
+    deadline = time.monotonic() + STOP_DEADLINE + 2 * NATIVE_GRACE + 8.0
     while [pid for pid in children if _alive(pid)] and time.monotonic() < deadline:
         time.sleep(0.1)
     left = [pid for pid in children if _alive(pid)]
     for pid in left:
         os.kill(pid, signal.SIGKILL)
-    assert not left, "node processes outlived a SIGKILLed launcher"
+    logs = {name: _log_text(report, name) for name in names.values()}
+    assert not left, ("node processes outlived a SIGKILLed launcher: "
+                      + "; ".join(f"{names[pid]}: {logs[names[pid]][-2000:]}" for pid in left))
+    hard = [name for name, text in logs.items()
+            if "no clean stop within" in text or "most recent call first" in text]
+    if hard:    # ended by a deadline, not by its clean stop: worth seeing, not a failure
+        warnings.warn("clean stop hung, ended by its deadline: " + "; ".join(
+            f"{name}: {logs[name][-2000:]}" for name in hard), stacklevel=1)
     assert not (report / "report.json").exists()
 
 
-def test_a_node_whose_clean_stop_hangs_exits_at_the_deadline(ros_env):
-    script = """
-import os, signal, sys, threading, time
-from pneumo_twin.nodes import common
-common.STOP_DEADLINE = 0.5
-stop = threading.Event()
-signal.signal(signal.SIGTERM, common._stop_handler(stop, "hung_node"))
-os.kill(os.getpid(), signal.SIGTERM)
-stop.wait(5)
-time.sleep(30)          # a clean stop that never returns
-"""
-    start = time.monotonic()
-    result = subprocess.run([sys.executable, "-c", script], env=ros_env, capture_output=True,
-                            text=True, timeout=20)
-    elapsed = time.monotonic() - start
-    assert result.returncode == 3, result.stderr
-    assert "hung_node: error: no clean stop within 0.5 s; exiting" in result.stderr
-    assert elapsed < 10.0
+def _node_name(pid):
+    try:
+        args = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace").split("\0")
+    except OSError:
+        return str(pid)
+    return next((arg.split(":=", 1)[1] for arg in args if arg.startswith("__node:=")), str(pid))
+
+
+def _log_text(report, name):
+    try:
+        return (report / "logs" / f"{name}.log").read_text(errors="replace")
+    except OSError:
+        return ""

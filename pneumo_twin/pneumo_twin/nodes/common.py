@@ -34,7 +34,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import sys
 import threading
 import time
@@ -42,6 +41,8 @@ from dataclasses import dataclass
 
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+
+from pneumo_twin.nodes.stop_signals import StopSignals
 
 __all__ = ["TwinNode", "Param", "PLANT_PARAMS", "declare_params", "params_help",
            "load_plant_selection",
@@ -559,28 +560,6 @@ def split_ros_args(argv):
     return argv, []
 
 
-STOP_DEADLINE = 10.0
-"""[s] from SIGINT/SIGTERM to a hard exit (status 3) of a node whose clean stop hangs (a DDS
-shutdown that never returns): a stopped plant leaves no process behind."""
-
-
-def _stop_handler(stop, prog):
-    """Signal handler: ask the spin loop to stop, and arm the hard-exit deadline once."""
-    def handler(*_):
-        if stop.is_set():
-            return
-        stop.set()
-
-        def hard_exit():
-            print(f"{prog}: error: no clean stop within {STOP_DEADLINE:g} s; exiting",
-                  file=sys.stderr, flush=True)
-            os._exit(3)
-        timer = threading.Timer(STOP_DEADLINE, hard_exit)
-        timer.daemon = True
-        timer.start()
-    return handler
-
-
 def node_main(prog, description, params, factory, argv=None):
     """The ``main()`` of a node executable.
 
@@ -613,8 +592,9 @@ def node_main(prog, description, params, factory, argv=None):
     Prints ``READY`` on stdout once the node is built. SIGINT and SIGTERM stop the spin loop;
     a node with ``DRAIN_ON_STOP`` [s] goes on taking messages that long (the last draws of
     peers stopping at the same time), then its ``finish()`` (if any) publishes its last
-    messages before ``destroy_node()`` and ``try_shutdown()``. A stop that has not completed
-    ``STOP_DEADLINE`` after the signal ends the process with status 3.
+    messages before ``destroy_node()`` and ``try_shutdown()``. A stop that hangs ends the
+    process in bounded time (``stop_signals``: status 3 ``STOP_DEADLINE`` after the signal,
+    or status 1 with every thread's traceback when the hang holds the GIL).
     """
     argv = sys.argv[1:] if argv is None else list(argv)
     own, _ = split_ros_args(argv)
@@ -632,8 +612,7 @@ def node_main(prog, description, params, factory, argv=None):
 
     stop = threading.Event()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    handler = _stop_handler(stop, prog)
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signals = StopSignals(stop, prog).install()
     nodes = []
     try:
         try:
@@ -679,5 +658,4 @@ def node_main(prog, description, params, factory, argv=None):
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        signals.restore()
