@@ -4,7 +4,7 @@ A cycle runs from a forward valve switch to the next; the forward, dwell, backwa
 durations come from the model's events (``ActuationUnitModel.advance``). The offline machine
 co-simulation and the live twin cut cycles with the same ``CycleTracker``, so they count alike.
 
-Offers: CycleRecord, CycleTracker.
+Offers: CycleRecord, CycleTracker, CycleAirMass.
 """
 
 from __future__ import annotations
@@ -15,15 +15,38 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from pneumo_twin.errors import DomainError
+from pneumo_twin.physics.energy import ACCOUNTINGS
 
 if TYPE_CHECKING:
     from pneumo_twin.models.actuation_unit import AirTotals, Event
 
-__all__ = ["CycleRecord", "CycleTracker"]
+__all__ = ["CycleRecord", "CycleTracker", "CycleAirMass"]
+
+
+class CycleAirMass:
+    """The period and the air mass m_c of a work-cycle record (a dataclass with the fields
+    ``start_time``, ``end_time`` [s], ``supply_port_mass`` and ``chamber_beta_discharge_mass``
+    [kg]); shared by the records of the unit model and of the pipe-line unit model."""
+
+    __slots__ = ()
+
+    @property
+    def period(self) -> float:
+        """Cycle duration [s]."""
+        return self.end_time - self.start_time
+
+    def air_mass(self, accounting: str = "supply_port") -> float:
+        """m_c per the plant's accounting [kg] (``energy.ACCOUNTINGS``): ``supply_port`` (the
+        valve inlet, both sides) or ``chamber_beta_discharge`` (the paper's tables)."""
+        if accounting == "supply_port":
+            return self.supply_port_mass
+        if accounting == "chamber_beta_discharge":
+            return self.chamber_beta_discharge_mass
+        raise DomainError("accounting", accounting, "one of " + ", ".join(ACCOUNTINGS))
 
 
 @dataclass(frozen=True)
-class CycleRecord:
+class CycleRecord(CycleAirMass):
     """One completed work cycle of one actuation unit.
 
     Masses [kg], times [s] (``start_time``/``end_time`` in model time), velocity [m/s],
@@ -46,18 +69,6 @@ class CycleRecord:
     max_forward_velocity: float
     residual_beta_pressure: float
 
-    @property
-    def period(self) -> float:
-        """Cycle duration [s]."""
-        return self.end_time - self.start_time
-
-    def air_mass(self, accounting: str = "supply_port") -> float:
-        """m_c per the plant's accounting [kg]: ``supply_port`` or ``chamber_beta_discharge``."""
-        if accounting == "supply_port":
-            return self.supply_port_mass
-        if accounting == "chamber_beta_discharge":
-            return self.chamber_beta_discharge_mass
-        raise DomainError("accounting", accounting, "supply_port or chamber_beta_discharge")
 
 
 class CycleTracker:

@@ -69,6 +69,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pneumo_twin.errors import DomainError, SimulationError
+from pneumo_twin.models.cycle_records import CycleAirMass
 from pneumo_twin.models.parameters import ActuationUnit, Ambient, Machine
 from pneumo_twin.models.supply_network import add_regulated_supply
 from pneumo_twin.models.work_cycle import WorkCycleController
@@ -510,7 +511,7 @@ class UnitLinesModel:
 
 
 @dataclass(frozen=True)
-class LinesCycle:
+class LinesCycle(CycleAirMass):
     """One work cycle of a ``UnitLinesModel`` (from a forward switch to the next).
 
     Masses [kg], times [s], velocity [m/s], pressures absolute [Pa].
@@ -533,18 +534,6 @@ class LinesCycle:
     residual_beta_pressure: float
     balance_error: float
 
-    @property
-    def period(self) -> float:
-        """Cycle duration [s]."""
-        return self.end_time - self.start_time
-
-    def air_mass(self, accounting: str = "supply_port") -> float:
-        """m_c per ``accounting`` (``supply_port`` or ``chamber_beta_discharge``) [kg]."""
-        if accounting == "supply_port":
-            return self.supply_port_mass
-        if accounting == "chamber_beta_discharge":
-            return self.chamber_beta_discharge_mass
-        raise DomainError("accounting", accounting, "supply_port or chamber_beta_discharge")
 
 
 @dataclass(frozen=True)
