@@ -7,6 +7,7 @@ Offers:
 - ``BlockResult``: what happened in one block: sampled time history, events, air totals.
 - ``AirTotals``: cumulative air masses (supply port = section E, exhaust per side, throttles,
   chamber outflows), heat and boundary work, and the stored masses, at one instant.
+- ``PortMasses``: both sides' supply-port and exhaust masses of such a record.
 - ``Event``: a valve switch, an end-stop contact or an end-stop release.
 - ``ValveController``: the protocol of a valve command that reacts to events (the work cycle).
 - ``SAMPLE_COLUMNS``, ``STATE_NAMES``: the layout of samples and of the state y.
@@ -49,8 +50,8 @@ from pneumo_twin.physics.piston import FORCE_WINDOW_RAMP, STICTION_VELOCITY, gra
 from pneumo_twin.physics.valve_flow import LAMINAR_RATIO_GAP, check_valve_way
 from pneumo_twin.validation import require_positive, require_range
 
-__all__ = ["ActuationUnitModel", "BlockResult", "AirTotals", "Event", "ValveController",
-           "SAMPLE_COLUMNS", "STATE_NAMES", "EVENT_KINDS"]
+__all__ = ["ActuationUnitModel", "BlockResult", "AirTotals", "PortMasses", "Event",
+           "ValveController", "SAMPLE_COLUMNS", "STATE_NAMES", "EVENT_KINDS"]
 
 STATE_NAMES = ("T_calpha", "p_calpha", "T_palpha", "p_palpha", "x", "v",
                "T_cbeta", "p_cbeta", "T_pbeta", "p_pbeta")
@@ -107,8 +108,26 @@ class ValveController(Protocol):
     def rewind(self, time: float) -> None: ...
 
 
+class PortMasses:
+    """Both sides' masses through the valve's ports, for air bookkeeping records with the
+    fields ``supply_mass_alpha``, ``supply_mass_beta``, ``exhausted_mass_alpha`` and
+    ``exhausted_mass_beta`` [kg] (``AirTotals``, ``unit_lines.LinesTotals``)."""
+
+    __slots__ = ()
+
+    @property
+    def supply_mass(self) -> float:
+        """Mass drawn through the supply port, both sides [kg]."""
+        return self.supply_mass_alpha + self.supply_mass_beta
+
+    @property
+    def exhausted_mass(self) -> float:
+        """Mass exhausted, both sides [kg]."""
+        return self.exhausted_mass_alpha + self.exhausted_mass_beta
+
+
 @dataclass(frozen=True)
-class AirTotals:
+class AirTotals(PortMasses):
     """Cumulative air bookkeeping of one actuation unit since the model's last reset.
 
     Masses [kg], heat and work [J]. ``supply_mass_*`` passed the supply port of the
@@ -145,16 +164,6 @@ class AirTotals:
         return cls(float(time), *values[kernel.N_CORE:kernel.N_STATE],
                    values[kernel.S_MASS_CHAMBER_ALPHA], values[kernel.S_MASS_PIPE_ALPHA],
                    values[kernel.S_MASS_CHAMBER_BETA], values[kernel.S_MASS_PIPE_BETA])
-
-    @property
-    def supply_mass(self) -> float:
-        """Mass drawn through the supply port, both sides [kg]."""
-        return self.supply_mass_alpha + self.supply_mass_beta
-
-    @property
-    def exhausted_mass(self) -> float:
-        """Mass exhausted, both sides [kg]."""
-        return self.exhausted_mass_alpha + self.exhausted_mass_beta
 
     @property
     def stored_mass(self) -> float:

@@ -69,6 +69,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pneumo_twin.errors import DomainError, SimulationError
+from pneumo_twin.models.actuation_unit import PortMasses
 from pneumo_twin.models.cycle_records import CycleAirMass
 from pneumo_twin.models.parameters import ActuationUnit, Ambient, Machine
 from pneumo_twin.models.supply_network import add_regulated_supply
@@ -110,7 +111,7 @@ def line_time_step(grid_spacing: float, lengths=()) -> float:
 
 
 @dataclass(frozen=True)
-class LinesTotals:
+class LinesTotals(PortMasses):
     """Cumulative air bookkeeping since t = 0 [kg] (positive in the named direction).
 
     ``supply_mass_*``: through the valve's supply way into line z; ``exhausted_mass_*``: out
@@ -138,16 +139,6 @@ class LinesTotals:
     supply_stored_mass: float = 0.0
     supply_initial_stored_mass: float = 0.0
     supply_network: bool = False
-
-    @property
-    def supply_mass(self) -> float:
-        """Through the supply port, both sides [kg]."""
-        return self.supply_mass_alpha + self.supply_mass_beta
-
-    @property
-    def exhausted_mass(self) -> float:
-        """Exhausted, both sides [kg]."""
-        return self.exhausted_mass_alpha + self.exhausted_mass_beta
 
     @property
     def balance_error(self) -> float:
