@@ -47,9 +47,11 @@ from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.nodes import interface
 from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, create_unit_publishers, draw_message,
                                              phase_of, report_message, state_message)
-from pneumo_twin.nodes.common import (Diagnostics, ModelClock, PLANT_PARAMS,
-                                      Param, PublisherLiveness, TwinNode, declare_params,
-                                      load_plant_selection, node_main, range_check_callback)
+from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, INJECT_DELAY_PARAM,
+                                      LAG_LIMIT_PARAM, PLANT_PARAMS, RELATIVE_TOLERANCE_PARAM,
+                                      Diagnostics, ModelClock, Param, PublisherLiveness, TwinNode,
+                                      declare_params, load_plant_selection, node_main,
+                                      range_check_callback)
 from pneumo_twin.warmup import warm_up
 
 __all__ = ["ActuatorNode", "PARAMS", "main"]
@@ -67,17 +69,13 @@ PARAMS = PLANT_PARAMS + (
     Param("supply_filter_time", DEFAULT_SUPPLY_FILTER_TIME,
           "time constant of the low-pass filter on the received supply pressure [s], "
           "0 = none", floats=(0.0, 1.0)),
-    Param("relative_tolerance", 1e-5, "integrator local error tolerance [-]",
-          floats=(1e-9, 1e-2)),
-    Param("lag_limit", 5e-3, "lag or tick delay above which a tick is an overrun [s]",
-          floats=(1e-4, 1.0), read_only=False),
-    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
-          floats=(0.1, 60.0), read_only=False),
+    RELATIVE_TOLERANCE_PARAM,
+    LAG_LIMIT_PARAM,
+    DIAGNOSTICS_PERIOD_PARAM,
     Param("drop_every_n_draw", 0, "TESTING: do not publish every n-th SupplyDraw message "
                                   "(0 = publish all) [-]", integers=(0, 1_000_000),
           read_only=False),
-    Param("inject_delay", 0.0, "TESTING: busy-wait this long in every tick [s] (provokes "
-                               "overruns)", floats=(0.0, 1.0), read_only=False),
+    INJECT_DELAY_PARAM,
 )
 
 LAG_HISTORY = 6000  # ticks kept for the lag percentiles of the diagnostics (60 s at 100 Hz)

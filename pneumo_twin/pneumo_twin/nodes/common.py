@@ -44,7 +44,8 @@ from rclpy.publisher import Publisher
 
 from pneumo_twin.nodes.stop_signals import StopSignals
 
-__all__ = ["TwinNode", "Param", "PLANT_PARAMS", "declare_params", "params_help",
+__all__ = ["TwinNode", "Param", "PLANT_PARAMS", "DIAGNOSTICS_PERIOD_PARAM", "LAG_LIMIT_PARAM",
+           "RELATIVE_TOLERANCE_PARAM", "INJECT_DELAY_PARAM", "declare_params", "params_help",
            "load_plant_selection",
            "range_check_callback", "Diagnostics", "ModelClock", "NodeStartError", "node_main",
            "split_ros_args", "PlantSelection", "make_executor", "EXECUTOR_ENV",
@@ -113,6 +114,23 @@ PLANT_PARAMS = (
                         "(config/plant.yaml)"),
     Param("machine", "", "machine name in the plant; empty: the plant's first machine"),
 )
+
+DIAGNOSTICS_PERIOD_PARAM = Param("diagnostics_period", 1.0,
+                                 "period of the /diagnostics status [s]", floats=(0.1, 60.0),
+                                 read_only=False)
+"""The ``/diagnostics`` period of every node."""
+
+LAG_LIMIT_PARAM = Param("lag_limit", 5e-3, "lag or tick delay above which a tick is an "
+                        "overrun [s]", floats=(1e-4, 1.0), read_only=False)
+"""The overrun limit of a node with a real-time tick (``TickStats``)."""
+
+RELATIVE_TOLERANCE_PARAM = Param("relative_tolerance", 1e-5,
+                                 "integrator local error tolerance [-]", floats=(1e-9, 1e-2))
+"""The unit models' integrator tolerance (actuator and machine nodes)."""
+
+INJECT_DELAY_PARAM = Param("inject_delay", 0.0, "TESTING: busy-wait this long in every tick "
+                           "[s] (provokes overruns)", floats=(0.0, 1.0), read_only=False)
+"""A test's way to make a real-time tick overrun."""
 
 
 def declare_params(node, params):

@@ -37,10 +37,10 @@ from pneumo_msgs.msg import (CompressorState, CycleReport, MachineEnergy, PlantE
                              SupplyDraw)
 from pneumo_twin.models.measured import specific_power_curve
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, Param,
-                                      PublisherLiveness, TwinNode, declare_params,
-                                      load_plant_selection, node_main, range_check_callback,
-                                      wait_for_delivery)
+from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, CountingPublisher, Diagnostics,
+                                      ModelClock, Param, PublisherLiveness, TwinNode,
+                                      declare_params, load_plant_selection, node_main,
+                                      range_check_callback, wait_for_delivery)
 from pneumo_twin.physics.compressor import inlet_density
 from pneumo_twin.physics.energy import JOULES_PER_KWH
 from pneumo_twin.plant.presence import UnitPresence
@@ -54,8 +54,7 @@ PARAMS = (
           floats=(0.1, 3600.0), read_only=False),
     Param("state_rate", 1.0, "CompressorState and PlantEnergy rate [Hz]",
           floats=(0.01, 100.0), read_only=False),
-    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
-          floats=(0.1, 60.0), read_only=False),
+    DIAGNOSTICS_PERIOD_PARAM,
     Param("missing_grace_s", 30.0, "time after the start before a unit of the configuration "
           "never seen is reported missing [s]", floats=(0.1, 3600.0)),
 )

@@ -24,9 +24,10 @@ from __future__ import annotations
 
 from pneumo_msgs.msg import ActuatorState, ValveCommand
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, NodeStartError,
-                                      PLANT_PARAMS, Param, TwinNode, declare_params,
-                                      load_plant_selection, node_main, range_check_callback)
+from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, PLANT_PARAMS, CountingPublisher,
+                                      Diagnostics, ModelClock, NodeStartError, Param, TwinNode,
+                                      declare_params, load_plant_selection, node_main,
+                                      range_check_callback)
 
 __all__ = ["CycleController", "PARAMS", "main"]
 
@@ -41,8 +42,7 @@ PARAMS = PLANT_PARAMS + (
           floats=(0.0, 60.0)),
     Param("wait_for_units", True, "start only when every unit's command subscription is "
                                   "matched and its state received"),
-    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
-          floats=(0.1, 60.0), read_only=False),
+    DIAGNOSTICS_PERIOD_PARAM,
 )
 
 

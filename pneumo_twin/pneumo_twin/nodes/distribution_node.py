@@ -29,6 +29,7 @@ Offers: DistributionNode, PARAMS, main.
 from __future__ import annotations
 
 import dataclasses
+
 import math
 
 import numpy as np
@@ -43,10 +44,10 @@ from pneumo_twin.models.supply_network import build_supply
 from pneumo_twin.physics.constants import (ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, NodeStartError,
-                                      PLANT_PARAMS, Param, PublisherLiveness, TwinNode,
-                                      declare_params, load_plant_selection, node_main,
-                                      range_check_callback)
+from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, LAG_LIMIT_PARAM, PLANT_PARAMS,
+                                      CountingPublisher, Diagnostics, ModelClock, NodeStartError,
+                                      Param, PublisherLiveness, TwinNode, declare_params,
+                                      load_plant_selection, node_main, range_check_callback)
 
 __all__ = ["DistributionNode", "PARAMS", "main"]
 
@@ -70,10 +71,8 @@ PARAMS = PLANT_PARAMS + (
           "its last sample [s]", floats=(0.0, 1.0), read_only=False),
     Param("correction_time", 0.05, "time constant of the make-up of the difference between "
           "delivered and reported mass [s]", floats=(1e-3, 10.0), read_only=False),
-    Param("lag_limit", 0.01, "lag or tick delay above which a tick is an overrun [s]",
-          floats=(1e-4, 1.0), read_only=False),
-    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
-          floats=(0.1, 60.0), read_only=False),
+    dataclasses.replace(LAG_LIMIT_PARAM, default=0.01),
+    DIAGNOSTICS_PERIOD_PARAM,
 )
 
 

@@ -36,8 +36,8 @@ from pneumo_twin.bag.msgdef import MessageDefinitionError, import_message_type
 from pneumo_twin.hmi.channels import channel_spec
 from pneumo_twin.hmi.server import HmiServer
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (Diagnostics, NodeStartError, Param, TwinNode,
-                                      declare_params, node_main, range_check_callback)
+from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, Diagnostics, NodeStartError, Param,
+                                      TwinNode, declare_params, node_main, range_check_callback)
 
 __all__ = ["HmiBridge", "PARAMS", "main"]
 
@@ -64,8 +64,7 @@ PARAMS = (
           floats=(0.05, 60.0)),
     Param("include_regex", "", "also serve topics whose name matches this Python regex "
                                "(re.search); empty: pneumo_msgs topics and /diagnostics only"),
-    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
-          floats=(0.1, 60.0), read_only=False),
+    DIAGNOSTICS_PERIOD_PARAM,
 )
 
 

@@ -52,10 +52,11 @@ from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (CountingPublisher, Diagnostics, ModelClock, NodeStartError,
-                                      PLANT_PARAMS, Param, TwinNode, declare_params,
-                                      load_plant_selection, node_main, range_check_callback,
-                                      wait_for_delivery)
+from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, INJECT_DELAY_PARAM,
+                                      LAG_LIMIT_PARAM, PLANT_PARAMS, RELATIVE_TOLERANCE_PARAM,
+                                      CountingPublisher, Diagnostics, ModelClock, NodeStartError,
+                                      Param, TwinNode, declare_params, load_plant_selection,
+                                      node_main, range_check_callback, wait_for_delivery)
 from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, create_unit_publishers, draw_message,
                                              phase_of, report_message, state_message)
 from pneumo_twin.warmup import warm_up
@@ -103,14 +104,10 @@ PARAMS = PLANT_PARAMS + (
           integers=(0, 100_000_000)),
     Param("start_delay", 1.0, "model time of the first forward switch of the work_cycle "
                               "controller [s]", floats=(0.0, 60.0)),
-    Param("relative_tolerance", 1e-5, "integrator local error tolerance [-]",
-          floats=(1e-9, 1e-2)),
-    Param("lag_limit", 5e-3, "lag or tick delay above which a tick is an overrun [s]",
-          floats=(1e-4, 1.0), read_only=False),
-    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s]",
-          floats=(0.1, 60.0), read_only=False),
-    Param("inject_delay", 0.0, "TESTING: busy-wait this long in every tick [s] (provokes "
-                               "overruns)", floats=(0.0, 1.0), read_only=False),
+    RELATIVE_TOLERANCE_PARAM,
+    LAG_LIMIT_PARAM,
+    DIAGNOSTICS_PERIOD_PARAM,
+    INJECT_DELAY_PARAM,
 )
 
 _LIGHT = {"start_parameter_services": False, "enable_rosout": False}
