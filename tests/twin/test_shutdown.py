@@ -127,3 +127,34 @@ def _log_text(report, name):
         return (report / "logs" / f"{name}.log").read_text(errors="replace")
     except OSError:
         return ""
+
+
+@pytest.mark.parametrize("layout", sorted(NODES))
+def test_a_second_signal_while_stopping_exits_at_once(tmp_path, ros_env, layout):
+    report = tmp_path / "report"
+    plant = _start(report, ros_env, layout)
+    try:
+        children = _wait_nodes_ready(plant, report, layout)
+        plant.send_signal(signal.SIGINT)
+        time.sleep(0.3)                 # inside the ordered stop (about 1-3 s here)
+        assert plant.poll() is None, "the first stop ended before the second signal"
+        start = time.monotonic()
+        plant.send_signal(signal.SIGTERM)
+        code = plant.wait(timeout=10)
+        elapsed = time.monotonic() - start
+        out, err = plant.communicate()
+    finally:
+        if plant.poll() is None:
+            plant.kill()
+    assert code == 130, err
+    assert "SIGTERM again while stopping: exiting at once" in err, err
+    assert "Traceback" not in err, err
+    assert elapsed < 2.0
+    deadline = time.monotonic() + STOP_DEADLINE + 2 * NATIVE_GRACE + 8.0
+    while [pid for pid in children if _alive(pid)] and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = [pid for pid in children if _alive(pid)]
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, "node processes outlived the launcher's forced exit"
+    assert not (report / "report.json").exists()

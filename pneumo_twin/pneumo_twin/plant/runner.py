@@ -12,9 +12,9 @@ in one executor (``nodes.common.make_executor``); with processes the installed e
 machines at a raised CPU priority (nice -10) where the system allows it.
 
 Stopping: after N cycles of every unit, after S seconds of cycling, or on request (SIGINT /
-SIGTERM in ``run``). Child processes get SIGINT (their nodes publish a last cumulative mass),
-are waited for with a timeout and then killed; they also get SIGTERM should this process die
-(``PR_SET_PDEATHSIG``), so no orphan remains.
+SIGTERM in ``run``; a second one while stopping exits at once). Child processes get SIGINT
+(their nodes publish a last cumulative mass), are waited for with a timeout and then killed;
+they also get SIGTERM should this process die (``PR_SET_PDEATHSIG``), so no orphan remains.
 
 Recording: the ``recorder`` node runs in its own process in both modes (``PlantRecording``); it
 starts first, each node waits until it has matched its publishers before publishing, and it
@@ -108,6 +108,7 @@ class PlantRunner:
         self.context = self.executor = None
         self._stopped = False
         self._stop = threading.Event()
+        self._signals_taken = 0
 
     def request_stop(self, reason):
         if self.stop_reason is None:
@@ -298,8 +299,8 @@ class PlantRunner:
         """Run until a stop condition (or SIGINT/SIGTERM); return the monitor."""
         from rclpy.executors import ExternalShutdownException
 
-        previous = {sig: signal.signal(sig, lambda s, f: self.request_stop(
-            signal.Signals(s).name)) for sig in (signal.SIGINT, signal.SIGTERM)}
+        previous = {sig: signal.signal(sig, self._on_signal)
+                    for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
             self.start()
             try:
@@ -313,6 +314,17 @@ class PlantRunner:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
         return self.monitor
+
+    def _on_signal(self, signum, frame):
+        """SIGINT/SIGTERM: stop in order; a second one while stopping: exit at once (status
+        130, no report), the node processes then stop on their own (``PR_SET_PDEATHSIG``)."""
+        name = signal.Signals(signum).name
+        self._signals_taken += 1
+        if self._signals_taken > 1 and self._stop.is_set():
+            print(f"pneumo-twin: {name} again while stopping: exiting at once, without a "
+                  "report (the node processes stop on their own)", file=sys.stderr, flush=True)
+            os._exit(130)
+        self.request_stop(name)
 
     def _check(self):
         monitor = self.monitor
