@@ -71,7 +71,7 @@ def test_selects_pneumo_msgs_listed_and_regex_topics(tmp_path, ros_executor, ros
 
 def test_parameter_ranges_are_enforced(tmp_path, ros_executor):
     """A bad parameter is one line naming it (NodeStartError, which node_main prints)."""
-    from pneumo_twin.nodes.common import NodeStartError
+    from pneumo_twin.nodes.params import NodeStartError
 
     with pytest.raises(NodeStartError, match=r"^parameter flush_period_s = 1\.5: must be in"):
         _recorder(ros_executor, output=str(tmp_path / "a"), flush_period_s=1.5)

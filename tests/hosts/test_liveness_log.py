@@ -12,7 +12,7 @@ pytestmark = pytest.mark.ros
 def test_lost_and_back_alternating_logs_every_change():
     from rclpy.logging import get_logger
 
-    from pneumo_twin.nodes.common import PublisherLiveness
+    from pneumo_twin.nodes.diagnostics import PublisherLiveness
 
     liveness = PublisherLiveness(get_logger("pneumo_test_liveness"), "unit m/u: draw publisher")
     alive = SimpleNamespace(alive_count=1, not_alive_count=0)

@@ -183,7 +183,7 @@ def test_argument_types_refuse_what_would_be_ignored_or_never_finish(parse, good
 
 
 class _Param:
-    """A stand-in with the attributes of ``nodes.common.Param`` the validation reads."""
+    """A stand-in with the attributes of ``nodes.params.Param`` the validation reads."""
 
     def __init__(self, name, default, floats=None, integers=None):
         self.name, self.default, self.floats, self.integers = name, default, floats, integers

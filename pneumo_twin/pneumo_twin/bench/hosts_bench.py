@@ -9,7 +9,7 @@ Two hosts are two network namespaces joined by a bridge (``bench.netns.HostNetwo
 needed). A publisher process sends ``SupplyDraw`` messages (10 samples each, as an actuator at
 ``draw_rate`` 50 Hz and a 2 ms coupling interval sends them) at ``DRAW_RATE`` and
 ``CycleReport`` messages at ``REPORT_RATE``, with the twin's QoS (``nodes.interface``); a
-subscriber process takes them in the twin's executor (``nodes.common.make_executor``). Each
+subscriber process takes them in the twin's executor (``nodes.runtime.make_executor``). Each
 message carries its publication time (wall clock, read just before ``publish``) in its stamp;
 the subscriber subtracts it from the wall clock in its callback. Both processes run on this
 computer, so they read the same clock: the figure is free of clock skew.
@@ -109,7 +109,7 @@ def _subscriber(count_draw, count_report, timeout):
 
     from pneumo_msgs.msg import CycleReport, SupplyDraw
     from pneumo_twin.nodes import interface
-    from pneumo_twin.nodes.common import make_executor
+    from pneumo_twin.nodes.runtime import make_executor
 
     rclpy.init()
     node = rclpy.create_node("bench_hosts_subscriber")

@@ -37,10 +37,11 @@ from pneumo_msgs.msg import (CompressorState, CycleReport, MachineEnergy, PlantE
                              SupplyDraw)
 from pneumo_twin.models.measured import specific_power_curve
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, CountingPublisher, Diagnostics,
-                                      ModelClock, Param, PublisherLiveness, TwinNode,
-                                      declare_params, load_plant_selection, node_main,
-                                      range_check_callback, wait_for_delivery)
+from pneumo_twin.nodes.clock import ModelClock
+from pneumo_twin.nodes.diagnostics import CountingPublisher, Diagnostics, PublisherLiveness
+from pneumo_twin.nodes.params import (DIAGNOSTICS_PERIOD_PARAM, Param, declare_params,
+                                      load_plant_selection, range_check_callback)
+from pneumo_twin.nodes.runtime import TwinNode, node_main, wait_for_delivery
 from pneumo_twin.physics.compressor import inlet_density
 from pneumo_twin.physics.energy import JOULES_PER_KWH
 from pneumo_twin.plant.presence import UnitPresence

@@ -24,10 +24,12 @@ from __future__ import annotations
 
 from pneumo_msgs.msg import ActuatorState, ValveCommand
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, PLANT_PARAMS, CountingPublisher,
-                                      Diagnostics, ModelClock, NodeStartError, Param, TwinNode,
-                                      declare_params, load_plant_selection, node_main,
+from pneumo_twin.nodes.clock import ModelClock
+from pneumo_twin.nodes.diagnostics import CountingPublisher, Diagnostics
+from pneumo_twin.nodes.params import (DIAGNOSTICS_PERIOD_PARAM, PLANT_PARAMS, NodeStartError,
+                                      Param, declare_params, load_plant_selection,
                                       range_check_callback)
+from pneumo_twin.nodes.runtime import TwinNode, node_main
 
 __all__ = ["CycleController", "PARAMS", "main"]
 

@@ -44,10 +44,12 @@ from pneumo_twin.models.supply_network import build_supply
 from pneumo_twin.physics.constants import (ISO6358_REFERENCE_DENSITY,
                                            ISO6358_REFERENCE_TEMPERATURE)
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, LAG_LIMIT_PARAM, PLANT_PARAMS,
-                                      CountingPublisher, Diagnostics, ModelClock, NodeStartError,
-                                      Param, PublisherLiveness, TwinNode, declare_params,
-                                      load_plant_selection, node_main, range_check_callback)
+from pneumo_twin.nodes.clock import ModelClock
+from pneumo_twin.nodes.diagnostics import CountingPublisher, Diagnostics, PublisherLiveness
+from pneumo_twin.nodes.params import (DIAGNOSTICS_PERIOD_PARAM, LAG_LIMIT_PARAM, PLANT_PARAMS,
+                                      NodeStartError, Param, declare_params, load_plant_selection,
+                                      range_check_callback)
+from pneumo_twin.nodes.runtime import TwinNode, node_main
 
 __all__ = ["DistributionNode", "PARAMS", "main"]
 

@@ -36,8 +36,10 @@ from pneumo_twin.bag.msgdef import MessageDefinitionError, import_message_type
 from pneumo_twin.hmi.channels import channel_spec
 from pneumo_twin.hmi.server import HmiServer
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, Diagnostics, NodeStartError, Param,
-                                      TwinNode, declare_params, node_main, range_check_callback)
+from pneumo_twin.nodes.diagnostics import Diagnostics
+from pneumo_twin.nodes.params import (DIAGNOSTICS_PERIOD_PARAM, NodeStartError, Param,
+                                      declare_params, range_check_callback)
+from pneumo_twin.nodes.runtime import TwinNode, node_main
 
 __all__ = ["HmiBridge", "PARAMS", "main"]
 

@@ -52,11 +52,13 @@ from pneumo_twin.models.realtime import TickStats
 from pneumo_twin.models.measured import plant_specific_energy
 from pneumo_twin.models.throttle_target import resolve_machine_units
 from pneumo_twin.nodes import interface
-from pneumo_twin.nodes.common import (DIAGNOSTICS_PERIOD_PARAM, INJECT_DELAY_PARAM,
+from pneumo_twin.nodes.clock import ModelClock
+from pneumo_twin.nodes.diagnostics import CountingPublisher, Diagnostics
+from pneumo_twin.nodes.params import (DIAGNOSTICS_PERIOD_PARAM, INJECT_DELAY_PARAM,
                                       LAG_LIMIT_PARAM, PLANT_PARAMS, RELATIVE_TOLERANCE_PARAM,
-                                      CountingPublisher, Diagnostics, ModelClock, NodeStartError,
-                                      Param, TwinNode, declare_params, load_plant_selection,
-                                      node_main, range_check_callback, wait_for_delivery)
+                                      NodeStartError, Param, declare_params, load_plant_selection,
+                                      range_check_callback)
+from pneumo_twin.nodes.runtime import TwinNode, node_main, wait_for_delivery
 from pneumo_twin.nodes.unit_messages import (EVENT_PHASE, create_unit_publishers, draw_message,
                                              phase_of, report_message, state_message)
 from pneumo_twin.warmup import warm_up

@@ -57,7 +57,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from pneumo_twin.bag.metadata import qos_dict_from_profile
 from pneumo_twin.bag.msgdef import MessageDefinitionError, header_stamp_ns, import_message_type
 from pneumo_twin.bag.writer import BagWriter
-from pneumo_twin.nodes.common import NodeStartError, Param, TwinNode, declare_params, node_main
+from pneumo_twin.nodes.params import NodeStartError, Param, declare_params
+from pneumo_twin.nodes.runtime import TwinNode, node_main
 from pneumo_twin.nodes.interface import DIAGNOSTICS_TOPIC
 
 __all__ = ["Recorder", "PARAMS", "main"]

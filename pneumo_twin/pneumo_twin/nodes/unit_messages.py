@@ -33,7 +33,7 @@ def create_unit_publishers(node, machine, unit):
     """``(state, draw, report)`` publishers of a unit's topics on ``node`` (interface QoS),
     counting what they publish (``published:<topic>`` in the diagnostics)."""
     from pneumo_twin.nodes import interface
-    from pneumo_twin.nodes.common import CountingPublisher
+    from pneumo_twin.nodes.diagnostics import CountingPublisher
 
     counted = {"publisher_class": CountingPublisher}
     return (node.create_publisher(ActuatorState, interface.state_topic(machine, unit),

@@ -60,7 +60,7 @@ class PlantRecording:
 
     :meth:`start` starts it before the twin's nodes; each node then waits, before its first
     message, until the recorder has matched its publishers
-    (:func:`pneumo_twin.nodes.common.wait_for_recorder`: ``$PNEUMO_TWIN_RECORDER`` for the
+    (:func:`pneumo_twin.nodes.runtime.wait_for_recorder`: ``$PNEUMO_TWIN_RECORDER`` for the
     node processes, :meth:`PlantRunner.start` in one process), so that no first message of a
     volatile topic is lost to discovery. :meth:`stop` (after the last node) sends SIGINT: the
     recorder takes what DDS still holds, closes the bag (summary, footer) and writes

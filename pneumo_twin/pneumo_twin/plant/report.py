@@ -21,7 +21,7 @@ LEGEND_UNITS = 12
 def published_totals(monitor):
     """Messages published per topic by the plant's nodes: the sum of the ``published:<topic>``
     values of each node's last diagnostics status."""
-    from pneumo_twin.nodes.common import PUBLISHED_PREFIX
+    from pneumo_twin.nodes.diagnostics import PUBLISHED_PREFIX
 
     totals = {}
     for entry in monitor.diagnostics.values():

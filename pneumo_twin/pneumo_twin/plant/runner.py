@@ -6,7 +6,7 @@ stepped by one timer, coupled as offline); ``nodes`` runs one ``actuator_node`` 
 ``distribution_node`` and one ``cycle_controller`` per machine. Both have one
 ``compressor_node`` for the plant and, in this process, a monitor node (``nodes/monitor.py``)
 that prints the per-cycle energy table and gathers the report. In one process every node runs
-in one executor (``nodes.common.make_executor``); with processes the installed executables
+in one executor (``nodes.runtime.make_executor``); with processes the installed executables
 (``lib/pneumo_twin/<node>``, where ``ros2 run`` finds them) run with
 ``--ros-args -r __node:=NAME -p NAME:=VALUE``, from the same configuration; the actuators and
 machines at a raised CPU priority (nice -10) where the system allows it.
@@ -119,7 +119,7 @@ class PlantRunner:
     def _start_processes(self, kinds=None):
         from ament_index_python.packages import get_package_prefix
 
-        from pneumo_twin.nodes.common import RECORDER_ENV
+        from pneumo_twin.nodes.runtime import RECORDER_ENV
 
         lib = Path(get_package_prefix("pneumo_twin")) / "lib" / "pneumo_twin"
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -193,7 +193,8 @@ class PlantRunner:
         import rclpy
 
         from pneumo_twin.errors import ConfigError, DomainError, SimulationError
-        from pneumo_twin.nodes.common import RECORDER_ENV, NodeStartError, make_executor
+        from pneumo_twin.nodes.params import NodeStartError
+        from pneumo_twin.nodes.runtime import RECORDER_ENV, make_executor
         from pneumo_twin.records import RecordError
 
         self.context = rclpy.Context()
@@ -226,8 +227,7 @@ class PlantRunner:
 
     def _wait_for_recorder(self):
         """Hold the (not yet spun) nodes until the recorder matched their publishers."""
-        from pneumo_twin.nodes.common import (RECORDER_ENV, RECORDER_WAIT_TIMEOUT,
-                                              wait_for_recorder)
+        from pneumo_twin.nodes.runtime import RECORDER_ENV, RECORDER_WAIT_TIMEOUT, wait_for_recorder
 
         recorder = self.recording.node_name if self.recording else os.environ[RECORDER_ENV]
         deadline = time.monotonic() + RECORDER_WAIT_TIMEOUT
