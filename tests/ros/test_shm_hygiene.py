@@ -1,5 +1,6 @@
 """A SIGKILLed participant's Fast DDS shared-memory files are zombies the test session removes
-(conftest.clean_zombie_shm, after every ROS test); a live participant's files stay."""
+(``fastdds_shm.clean_zombie_shm``, which tests/conftest.py runs after every ROS test); a live
+participant's files stay."""
 from __future__ import annotations
 
 import signal
@@ -10,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import clean_zombie_shm
+from fastdds_shm import clean_zombie_shm
 
 SHM = Path("/dev/shm")
 PARTICIPANT = """
