@@ -175,10 +175,13 @@ def execute(args, config_path, report_dir):
               file=sys.stderr)
     failed = runner.stop_reason and runner.stop_reason.startswith("node ")
     if failed:
+        if runner.temporary_logs:
+            print(f"pneumo-twin: the nodes' logs: {runner.log_dir}", file=sys.stderr)
         return 1
     incomplete = runner.recording is not None and (
         runner.recording.metadata is None
         or runner.recording.summary(published_totals(runner.monitor))["not_recorded"])
+    runner.discard_temporary_logs()     # read by nothing after this
     if runner.stop_reason in ("SIGINT", "SIGTERM") and incomplete:
         return 130        # interrupted, and the bag does not hold everything (printed above)
     return 0

@@ -26,6 +26,7 @@ Offers: PlantRunner, SINGLE_PROCESS_DISTRIBUTION_RATE.
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -100,6 +101,7 @@ class PlantRunner:
         self.stop_reason = None
         self.started_wall = None
         self.cycling_since = None
+        self.temporary_logs = not log_dir
         self.log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix="pneumo-plant-"))
         self.recording = (PlantRecording(record_dir, self.log_dir / "recorder.log")
                           if record_dir else None)
@@ -165,6 +167,12 @@ class PlantRunner:
                 except subprocess.TimeoutExpired:
                     child.kill()
                     child.wait()
+
+    def discard_temporary_logs(self):
+        """Remove the node logs of a run given no log directory (a temporary one), once the
+        run is over and nothing reads them any more."""
+        if self.temporary_logs:
+            shutil.rmtree(self.log_dir, ignore_errors=True)
 
     def child_pids(self):
         return [child.pid for _, child in self.children]
