@@ -411,6 +411,10 @@ def test_replayed_commands_and_supply_reproduce_the_cycle_reports(recorded, ros_
                 {"config": recorded.config, "machine": MACHINE, "unit": unit,
                  "use_sim_time": "true"}, log, ros_env)))
         _wait_ready(nodes, tick)
+        # An actuator drops supply samples until its clock has started (at its first /clock,
+        # ActuatorNode.on_supply): each one takes the clock before the replay's first sample.
+        wait_until(lambda: clock_pub.get_subscription_count() >= len(UNITS), DISCOVERY_TIMEOUT,
+                   "the replayed actuators' /clock subscriptions", spin=tick)
         # The replay waits for two subscriptions per topic (a fresh actuator and this test),
         # this test for the replay's publishers; then the clock runs up to the first message.
         replay = _Replay(recorded.bag, commands + supplies, ros_env, "--wait-for-subscribers",

@@ -146,3 +146,4 @@ def test_a_hung_stop_ends_in_bounded_time(tmp_path, hang, source):
     assert elapsed < bound
     if code == 3:      # the Python deadline ends it, not the native ones after it
         assert elapsed >= DEADLINE - 0.05
+        assert "most recent call first" in log.read_text()    # and says where it hung

@@ -13,7 +13,8 @@ The first of the two sets the stop event and arms three deadlines, each for a ha
 before cannot end:
 
 1. ``STOP_DEADLINE`` after the signal, a Python timer prints "<prog>: error: no clean stop
-   within ... s; exiting" and ends the process with status 3 (needs the GIL);
+   within ... s; exiting" and every thread's traceback, and ends the process with status 3
+   (needs the GIL);
 2. ``NATIVE_GRACE`` later, faulthandler's native watchdog (no GIL) writes every thread's
    traceback to stderr (the node's log) and ends the process with status 1;
 3. ``NATIVE_GRACE`` later again, SIGALRM with its default action: the kernel ends the process
@@ -132,6 +133,10 @@ class StopSignals:
         def hard_exit():
             print(f"{prog}: error: no clean stop within {deadline:g} s; exiting",
                   file=sys.stderr, flush=True)
+            try:     # where it hung, for the log
+                faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+            except (AttributeError, OSError, ValueError):
+                pass
             os._exit(3)
 
         timer = threading.Timer(deadline, hard_exit)
