@@ -96,13 +96,7 @@ def test_killed_launcher_leaves_no_orphans(tmp_path, ros_env, layout):
         plant.kill()
         plant.wait()
     names = {pid: _node_name(pid) for pid in children}
-    # a node's own deadlines end it when its clean stop hangs (nodes/stop_signals.py)
-    deadline = time.monotonic() + STOP_DEADLINE + 2 * NATIVE_GRACE + 8.0
-    while [pid for pid in children if _alive(pid)] and time.monotonic() < deadline:
-        time.sleep(0.1)
-    left = [pid for pid in children if _alive(pid)]
-    for pid in left:
-        os.kill(pid, signal.SIGKILL)
+    left = _survivors(children)
     logs = {name: _log_text(report, name) for name in names.values()}
     assert not left, ("node processes outlived a SIGKILLed launcher: "
                       + "; ".join(f"{names[pid]}: {logs[names[pid]][-2000:]}" for pid in left))
@@ -112,6 +106,18 @@ def test_killed_launcher_leaves_no_orphans(tmp_path, ros_env, layout):
         warnings.warn("clean stop hung, ended by its deadline: " + "; ".join(
             f"{name}: {logs[name][-2000:]}" for name in hard), stacklevel=1)
     assert not (report / "report.json").exists()
+
+
+def _survivors(children):
+    """The node processes still alive once their own deadlines have passed (a node's clean
+    stop that hangs is ended by them: nodes/stop_signals.py), SIGKILLed so none is left."""
+    deadline = time.monotonic() + STOP_DEADLINE + 2 * NATIVE_GRACE + 8.0
+    while [pid for pid in children if _alive(pid)] and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = [pid for pid in children if _alive(pid)]
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    return left
 
 
 def _node_name(pid):
@@ -150,11 +156,5 @@ def test_a_second_signal_while_stopping_exits_at_once(tmp_path, ros_env, layout)
     assert "SIGTERM again while stopping: exiting at once" in err, err
     assert "Traceback" not in err, err
     assert elapsed < 5.0             # status and message above tell the forced exit apart
-    deadline = time.monotonic() + STOP_DEADLINE + 2 * NATIVE_GRACE + 8.0
-    while [pid for pid in children if _alive(pid)] and time.monotonic() < deadline:
-        time.sleep(0.1)
-    left = [pid for pid in children if _alive(pid)]
-    for pid in left:
-        os.kill(pid, signal.SIGKILL)
-    assert not left, "node processes outlived the launcher's forced exit"
+    assert not _survivors(children), "node processes outlived the launcher's forced exit"
     assert not (report / "report.json").exists()
